@@ -16,6 +16,8 @@ _COMMANDS: dict[str, str] = {
     "arm": "fabkit.cli.arm_cmd:arm",
     "analyze": "fabkit.cli.analyze_cmd:analyze",
     "build": "fabkit.cli.build_cmd:build",
+    "fish": "fabkit.cli.fish_cmd:fish",
+    "hw": "fabkit.cli.hw_cmd:hw",
     "materials": "fabkit.cli.materials_cmd:materials",
     "modem": "fabkit.cli.modem_cmd:modem",
     "mold": "fabkit.cli.mold_cmd:mold",
