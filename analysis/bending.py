@@ -7,7 +7,7 @@ eq. 3.1 integrates: the atmosphere on the back of the piston returns ``p_atm dV`
 **Bending law (one law for every morphology, the geometry of** :mod:`fabkit.analysis.fem` **).**
 The fluid pushes on the chambers' end walls; on a pressurised cavity in a soft body the axial
 force is ``p`` times the CURRENT cross-section of the cavity normal to the axis, acting at the
-CURRENT centroid of that cross-section. With the lumen of the Algorithm 3.1 tube at diameter
+CURRENT centroid of that cross-section. With the lumen of the chamber's tube (below) at diameter
 ``h(p)`` (rest ``h_0``, linear stretch ``r = h / h_0``) the follower moment is
 
     M(p) = p A_end(p) e(p),    A_end(p) = A_end,0 r^k,    e(p) = e_0 + (d_u / 2)(r - 1) - delta(p)
@@ -15,7 +15,7 @@ CURRENT centroid of that cross-section. With the lumen of the Algorithm 3.1 tube
 with ``A_end,0 e_0`` the rest gain of :func:`fabkit.analysis.sections.section_properties`
 (``gain_Nm_per_Pa``), ``k = 2`` where the tube runs along the actuator (the cylindrical channel:
 its cross-section IS the end wall) and ``k = 1`` where it runs across (ribbed slots, pleat
-pockets: Algorithm 3.1 is plane strain along the slot's long axis, so the end wall keeps its
+pockets: the tube is in plane strain along the slot's long axis, so the end wall keeps its
 length and its depth ``d_u`` along the bending direction grows with ``r``). The lumen grows away
 from the constraint (its face on the constraint side stays put: the film, the stiffer constraint
 layer, or the inner Mold Star tube of 12x the outer layer's modulus), so its centroid moves out
@@ -28,11 +28,13 @@ the thesis measures; ``M`` is taken uniform over ``L`` as in :mod:`fabkit.analys
 **Stiffening by the ballooned channel** (thesis 3.2.2.4: "the radial expansion causes a
 considerable increase in area moment of inertia"). Where the tube runs along the actuator its
 wall is part of every cross-section of the chamber's span ``L_c``: a ring of conserved area
-``A_w = pi t_0 (h_0 + t_0)`` (Algorithm 3.1), mid-radius ``R_m = (h + t)/2``, centred on the lumen
-at ``y_c = e_0 + (h - h_0)/2`` from the neutral axis, second moment ``A_w (y_c^2 + R_m^2/2)``.
-Moving it outward adds, with ``E_w`` the wall's modulus and ``EA_c`` the axial stiffness there,
+``A_w = pi t_0 (h_0 + t_0)`` (plane strain), inner and outer radii ``a = h/2``, ``b = a + t``,
+centred on the lumen at ``y_c = e_0 + (h - h_0)/2`` from the neutral axis, second moment
+``A_w (y_c^2 + (a^2 + b^2)/4)`` (an annulus). Moving it outward adds, with ``E_w`` the wall's
+modulus and ``EA_c`` the axial stiffness there,
 
-    dJ = A_w [(y_c^2 + R_m^2/2) - (y_c0^2 + R_m0^2/2)],   delta = E_w A_w (y_c - y_c0) / EA_c,
+    dJ = A_w [(y_c^2 + (a^2 + b^2)/4) - (y_c0^2 + (a_0^2 + b_0^2)/4)],
+    delta = E_w A_w (y_c - y_c0) / EA_c,
     EI_c(p) = EI_c + E_w dJ - EA_c delta^2                (parallel-axis theorem),
 
 and the series stiffness becomes ``L / EI(p) = L / EI - L_c / EI_c + L_c / EI_c(p)``. Slot and
@@ -41,14 +43,20 @@ pocket walls lie mostly normal to the axis (they carry no bending stress in a se
 
 **Chamber compliance** ``V_ch(p) = V_0 s(p) + V_bend(p)``, two parts:
 
-- *wall ballooning*: the walls that frame a chamber bulge under ``p``. Modelled with
-  Algorithm 3.1 (:func:`fabkit.analysis.channel.deform_channels`, the thesis' own channel model,
-  on the material's hyperelastic fit) applied to a tube with the chamber's hydraulic diameter
-  ``4 A / P`` of its cross-section normal to its long axis and the real skin that carries the
-  hoop tension; ``s(p) = A(p) / A_0`` is the tube's areal stretch and the chamber volume
-  (measured on the generated chamber solid) grows by that factor. For the cylindrical segment
-  the tube is the round channel itself (exact for Algorithm 3.1); for the ribbed slots and the
-  pleat pockets it is the equivalent tube (see ``_TUBES``).
+- *wall ballooning*: the walls that frame a chamber bulge under ``p``. Modelled as a tube with
+  the chamber's hydraulic diameter ``4 A / P`` of its cross-section normal to its long axis and
+  the real skin that carries the hoop tension, inflated by the EXACT thick-walled plane-strain
+  solution (:mod:`fabkit.analysis.thick_tube`) on the material's hyperelastic fit;
+  ``s(p) = A(p) / A_0`` is the lumen's areal stretch and the chamber volume (measured on the
+  generated chamber solid) grows by that factor. The skins of the generated chambers are 0.9
+  to 3.2 radii thick, outside Algorithm 3.1's thin-wall range: its single mid-wall stretch
+  misses the steep fall of the hoop stretch through the wall, so it misjudges the lumen's
+  growth and under-reports the strain of the inner surface, where a channel tears (Ecoflex
+  channel of the cylindrical segment at 20 kPa: mid-wall strain 2.6, inner surface 6.5).
+  Algorithm 3.1 is the thick tube's thin-wall limit (tested) and stays the thesis' channel
+  model of ``fabkit analyze channel``. For the cylindrical segment the tube is the round
+  channel itself; for the ribbed slots and the pleat pockets it is the equivalent tube (see
+  ``_TUBES``).
 - *bending*: the agonist side lengthens as the segment bends. Virtual work fixes this part: the
   fluid work ``p dV`` that goes into bending equals ``M d(theta)``, so ``dV = (M/p) d(theta)``
   (``= G d(theta)`` with the current gain ``G = A_end e``); it is integrated so that the
@@ -63,19 +71,19 @@ stiffening raises the blocking force only through the larger ``A_end(p) e(p)``. 
 small-deflection result is the default; :func:`fabkit.analysis.fem.bend` with ``blocking=True``
 is the large-deflection check (at small load, where the rest geometry holds).
 
-**Validity.** Algorithm 3.1 inflates a free plane-strain tube; past its pressure plateau the
-Ecoflex 00-30 channel of the default cylindrical segment grows to ~21 mm (hoop strain 2.6), more
-than the body is thick, with nothing in the model for the restraint by the surrounding body or
-the channel's closed ends. The ballooned-lumen law is the right statics, but beyond hoop strains
-of ~1 its area comes from that unrestrained tube, so angles and forces there are upper bounds.
+**Validity.** The equivalent tube is free: the restraint of a chamber by the rest of the body
+(beyond its thinnest wall) and by its closed ends is not modelled, so chamber compliance and
+angles are upper bounds once the lumen has grown several-fold. The ring stiffening keeps the
+small-strain modulus.
 
 **Limits** (the thesis inflated "to its maximum before the elastomer plastically deformed or to
-the highest feasible bend angle"): Algorithm 3.1's ``rupture`` and ``instability`` (limit point);
-``strain_limit`` when the hoop strain leaves the range the material fit was made on (its
-``max_strain``: beyond it the model is an extrapolation, our stated proxy for damage);
+the highest feasible bend angle"): the thick tube's ``rupture`` and ``instability`` (limit
+point); ``strain_limit`` when the hoop strain of the inner surface leaves the range the
+material fit was made on (its ``max_strain``: beyond it the model is an extrapolation, our
+stated proxy for damage);
 ``max_angle`` when the free angle reaches ``max_angle_rad`` (default a half circle). The fit
 range is a stricter bound than the data sheet's elongation at break (Ecoflex 00-30: fit 3.0,
-break 9.0); it is kept because Algorithm 3.1 then leaves the data its coefficients were made on.
+break 9.0); it is kept because the model then leaves the data its coefficients were made on.
 
 Units are SI; geometry is read in mm from the actuator and converted with :mod:`fabkit.units`.
 """
@@ -89,9 +97,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from fabkit.analysis.channel import P_ATM_PA, deform_channels, limit_pressure
+from fabkit.analysis.channel import P_ATM_PA
 from fabkit.analysis.hyperelastic import strain_lookup
 from fabkit.analysis.sections import section_properties
+from fabkit.analysis.thick_tube import inflate_thick_tube
 from fabkit.errors import ValidationError
 from fabkit.materials import get_material
 from fabkit.units import mm3_to_m3, mm_to_m
@@ -115,7 +124,7 @@ __all__ = [
 #: Default "highest feasible bend angle": a half circle of constant curvature (beyond it the
 #: tip of the thesis' set-up would run back into the fixture; an assumption, not a thesis value).
 MAX_ANGLE_RAD = math.pi
-#: Pressure steps of Algorithm 3.1 up to the bound; 400 keeps the chamber volume within ~1 %
+#: Pressure steps of the tube inflation up to the bound; 400 keeps the chamber volume within ~1 %
 #: of the converged fixed point away from the limit point (checked in the tests with 4x steps).
 PRESSURE_STEPS = 400
 #: Tip rotation of the blocked beam over the free angle: clamped beam, tip moment M and the
@@ -135,7 +144,7 @@ def hydraulic_diameter(a_mm: float, b_mm: float) -> float:
 class ChamberModel:
     """One pressurised side of a generated segment, everything in SI.
 
-    ``tube_*`` is the tube that Algorithm 3.1 inflates to model the wall ballooning; ``tube``
+    ``tube_*`` is the thick-walled tube inflated to model the wall ballooning; ``tube``
     says how it was derived from the design parameters. ``EI_Nm2`` and ``gain_Nm_per_Pa`` are
     the REST values (what linear models such as the quasi-static plant use); the pressure
     dependence of both (module doc) is evaluated by :func:`bending_curve` from the lumen terms:
@@ -197,7 +206,7 @@ class ChamberModel:
 
 @dataclass(frozen=True)
 class _Tube:
-    """Algorithm 3.1's tube for a chamber (mm): diameter, wall, material, whether it runs along
+    """The inflated tube of a chamber (mm): diameter, wall, material, whether it runs along
     the actuator (its section is the end wall) and the chamber's depth along the bending
     direction (the extent that grows with the lumen's linear stretch)."""
 
@@ -336,7 +345,7 @@ class Lumen:
 
 def lumen_mechanics(model: ChamberModel, diameter_m: np.ndarray, wall_m: np.ndarray) -> Lumen:
     """``A_end``, ``e`` and ``EI`` of ``model`` with its tube's lumen at ``diameter_m`` and wall
-    ``wall_m`` (Algorithm 3.1's ``h`` and ``t``): the equations of the module docstring."""
+    ``wall_m`` (the tube's lumen ``h`` and wall ``t``): the equations of the module docstring."""
     h = np.asarray(diameter_m, float)
     t = np.asarray(wall_m, float)
     h0, t0 = model.tube_diameter_m, model.tube_wall_m
@@ -348,7 +357,11 @@ def lumen_mechanics(model: ChamberModel, diameter_m: np.ndarray, wall_m: np.ndar
     if model.tube_along_axis:
         a_w = math.pi * t0 * (h0 + t0)
         y0 = model.lever_arm_m
-        dj = a_w * ((y_c**2 + ((h + t) / 2.0) ** 2 / 2.0) - (y0**2 + ((h0 + t0) / 2.0) ** 2 / 2.0))
+        # annulus about the neutral axis: A_w (y_c^2 + (a^2 + b^2) / 4), a = h/2, b = h/2 + t
+        dj = a_w * (
+            (y_c**2 + ((h / 2.0) ** 2 + (h / 2.0 + t) ** 2) / 4.0)
+            - (y0**2 + ((h0 / 2.0) ** 2 + (h0 / 2.0 + t0) ** 2) / 4.0)
+        )
         delta = model.wall_modulus_pa * a_w * (y_c - y0) / model.chamber_EA_N
         ei_c = model.chamber_EI_Nm2 + model.wall_modulus_pa * dj - model.chamber_EA_N * delta**2
         L, Lc = model.length_m, model.chamber_span_m
@@ -376,6 +389,7 @@ class BendingCurve:
     pressure_pa: np.ndarray
     areal_stretch: np.ndarray
     hoop_strain: np.ndarray
+    outer_hoop_strain: np.ndarray
     moment_Nm: np.ndarray
     angle_rad: np.ndarray
     chamber_volume_m3: np.ndarray
@@ -437,17 +451,16 @@ def bending_curve(
     # the rest gain over the rest stiffness is the smallest angle per pressure (the lumen only
     # grows), so this pressure bounds the one at max_angle from above; the curve is cut there
     p_angle = max_angle_rad / model.angle_per_pressure_rad_per_Pa
-    # end the grid on the tube's limit point too, so that the steps resolve the approach to it
-    p_star = float(limit_pressure(model.tube_diameter_m, model.tube_wall_m, lookup)[0][0])
-    bounds = {"p_max": p_max_pa, "max_angle": p_angle, "instability": p_star}
+    bounds = {"p_max": p_max_pa, "max_angle": p_angle}
     bound = min(bounds, key=bounds.__getitem__)
-    tube = deform_channels(
+    tube = inflate_thick_tube(
         model.tube_diameter_m, model.tube_wall_m, lookup, bounds[bound], steps=steps
-    )[0]
+    )
     rows = {
         "p": tube.pressure_pa,
         "stretch": tube.area_m2 / tube.area_m2[0],
         "strain": tube.strain,
+        "outer": tube.outer_strain,
         "h": tube.diameter_m,
         "t": tube.wall_m,
     }
@@ -475,6 +488,7 @@ def bending_curve(
         pressure_pa=p,
         areal_stretch=rows["stretch"],
         hoop_strain=rows["strain"],
+        outer_hoop_strain=rows["outer"],
         moment_Nm=moment,
         angle_rad=angle,
         chamber_volume_m3=wall + _bend_volume(p, moment, angle),

@@ -6,9 +6,9 @@ every number traced to the design or its analysis.
 - the curvature limit of a segment is where the Fig. 3-6 fill (``analysis.characterize``) stops:
   the lower of the cylinder displacement limit (stroke) and the segment's material limit
   (rupture, instability or the end of the fit's strain range) — the rule of thesis 5.4.1;
-- the skin's bulge at full actuation is the channel's radial growth at the limit pressure
-  (Algorithm 3.1 in ``analysis.bending``); ARMHULL scales it linearly with curvature, so its
-  gain is that bulge over the curvature limit.
+- the skin's bulge at full actuation is the growth of the channel wall's outer radius at the
+  limit pressure (the thick-walled tube of ``analysis.bending``); ARMHULL scales it linearly
+  with curvature, so its gain is that bulge over the curvature limit.
 """
 
 from __future__ import annotations
@@ -88,8 +88,8 @@ def arm_model(arm, *, base_angle: float = 0.0) -> ArmModel:
         model, pressure_bound_pa(model, supply.dead_volume_m3, supply.stroke_volume_m3)
     )
     p_at_limit = float(np.max(char.pressure_pa))
-    strain = float(np.interp(p_at_limit, curve.pressure_pa, curve.hoop_strain))
-    bulge = model.tube_diameter_m / 2.0 * strain
+    strain = float(np.interp(p_at_limit, curve.pressure_pa, curve.outer_hoop_strain))
+    bulge = (model.tube_diameter_m / 2.0 + model.tube_wall_m) * strain
     return ArmModel(
         lengths_m=tuple(mm_to_m(arm.segment_lengths_mm).tolist()),
         masses_kg=tuple((arm.segment_masses_g * 1e-3).tolist()),
@@ -104,6 +104,6 @@ def arm_model(arm, *, base_angle: float = 0.0) -> ArmModel:
             "masses_kg": "generated parts x material densities",
             "q_limit_rad": f"characterize({segment.morphology}): fill stopped by {char.stopped}",
             "half_width_m": "generated segment extent in the bending plane",
-            "bulge_at_limit_m": "Algorithm 3.1 channel radius growth at the limit pressure",
+            "bulge_at_limit_m": "thick-tube outer radius growth at the limit pressure",
         },
     )

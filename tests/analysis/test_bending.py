@@ -19,6 +19,7 @@ from fabkit.analysis.channel import deform_channels
 from fabkit.analysis.fem import BeamModel, bend
 from fabkit.analysis.hyperelastic import strain_lookup
 from fabkit.analysis.sections import section_properties
+from fabkit.analysis.thick_tube import inflate_thick_tube
 from fabkit.errors import ValidationError
 
 MORPHS = ("ribbed", "cylindrical", "pleated")
@@ -89,7 +90,10 @@ def test_ring_stiffening_by_hand():
     t = (-h + math.sqrt(h * h + 4 * t0 * (h0 + t0))) / 2  # wall area pi t (h + t) conserved
     a_w = math.pi * t0 * (h0 + t0)
     y0, y1 = m.lever_arm_m, m.lever_arm_m + (h - h0) / 2
-    dj = a_w * (y1**2 + ((h + t) / 2) ** 2 / 2 - y0**2 - ((h0 + t0) / 2) ** 2 / 2)
+    # the annulus' own second moment pi (b^4 - a^4) / 4 = A_w (a^2 + b^2) / 4
+    ring = math.pi * ((h / 2 + t) ** 4 - (h / 2) ** 4) / 4
+    ring0 = math.pi * ((h0 / 2 + t0) ** 4 - (h0 / 2) ** 4) / 4
+    dj = a_w * (y1**2 - y0**2) + ring - ring0
     delta = m.wall_modulus_pa * a_w * (y1 - y0) / m.chamber_EA_N
     ei_c = m.chamber_EI_Nm2 + m.wall_modulus_pa * dj - m.chamber_EA_N * delta**2
     L, lc = m.length_m, m.chamber_span_m
@@ -135,13 +139,17 @@ def test_bending_volume_is_the_work_conjugate_of_the_moment(models, name):
         assert work_beam == pytest.approx(m.EI_Nm2 * c.angle_rad[-1] ** 2 / (2 * m.length_m))
 
 
-def test_wall_ballooning_is_algorithm_3_1(models):
+def test_wall_ballooning_is_the_thick_tube(models):
+    """The chamber's areal stretch is the exact thick-walled tube's, not Algorithm 3.1's thin
+    wall: at t/r ~ 2.75 the thin wall underestimates the lumen's growth (its mid-wall stretch
+    is far below the inner surface's)."""
     m = models["cylindrical"]
     c = bending_curve(m, 1e4, steps=200)
-    ref = deform_channels(
-        m.tube_diameter_m, m.tube_wall_m, strain_lookup(m.material), 1e4, steps=200
-    )[0]
+    lookup = strain_lookup(m.material)
+    ref = inflate_thick_tube(m.tube_diameter_m, m.tube_wall_m, lookup, 1e4, steps=200)
     np.testing.assert_allclose(c.areal_stretch, ref.area_m2 / ref.area_m2[0])
+    thin = deform_channels(m.tube_diameter_m, m.tube_wall_m, lookup, 1e4, steps=200)[0]
+    assert c.areal_stretch[-1] > thin.area_m2[-1] / thin.area_m2[0]
 
 
 def test_grid_converged(models):

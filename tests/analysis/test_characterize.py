@@ -113,9 +113,9 @@ def test_equal_energy_cylindrical_bends_least_before_it_balloons(results):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="with the ballooned-lumen moment law the cylindrical channel, once its Ecoflex wall "
-    "balloons on Algorithm 3.1's plateau (~20-24 kPa, end wall x8 to x65), bends faster per "
-    "joule than both others: above ~0.55 J it passes the pleated and above ~0.65 J the ribbed",
+    reason="the pleated segment (Mold Star 15, its modulus a Gent estimate from Shore hardness) "
+    "bends less per joule than the ballooning cylindrical channel over the top ~10 % of the "
+    "shared energy range (above ~0.45 J); the cylindrical stays below the ribbed throughout",
 )
 def test_equal_energy_cylindrical_bends_least_everywhere(results):
     for e in _energies(results, "energy_j"):
@@ -123,20 +123,22 @@ def test_equal_energy_cylindrical_bends_least_everywhere(results):
         assert angles["cylindrical"] < min(angles["ribbed"], angles["pleated"])
 
 
-def test_equal_energy_cylindrical_blocks_hardest_once_ballooned(results):
-    """Thesis 3.2.2.4 (third observation, second half) at the top of the shared energy range:
-    the ballooned lumen's end-wall area and lever arm raise the moment, hence F = 3M/(2L)."""
-    e = min(r.blocking_energy_j[-1] for r in results.values())
-    force = {n: _at(r.blocking_energy_j, r.blocking_force_n, e) for n, r in results.items()}
-    assert force["cylindrical"] > max(force["ribbed"], force["pleated"])
+def test_equal_energy_cylindrical_bends_less_than_ribbed_everywhere(results):
+    """Thesis 3.2.2.4 (third observation, first half) against the ribbed segment over the whole
+    shared energy range."""
+    for e in _energies(results, "energy_j"):
+        angles = {n: _at(r.energy_j, r.angle_rad, e) for n, r in results.items()}
+        assert angles["cylindrical"] < angles["ribbed"]
 
 
 @pytest.mark.xfail(
     strict=True,
-    reason="below ~0.65 J the cylindrical channel has not ballooned yet and its 6 mm^2 end wall "
-    "gives less moment than the ribbed slots' 79 mm^2: the ribbed blocks harder there",
+    reason="the ribbed slots' end walls (79 mm^2 against the channel's 6 mm^2, which grows x16 "
+    "by the fit's strain limit) give the ribbed segment the larger moment at every shared "
+    "energy, and the plate force 3M/(2L) of a blocked beam does not depend on EI: the "
+    "stiffening the thesis credits cannot raise it in this model",
 )
-def test_equal_energy_cylindrical_blocks_hardest_everywhere(results):
+def test_equal_energy_cylindrical_blocks_hardest(results):
     for e in _energies(results, "blocking_energy_j"):
         force = {n: _at(r.blocking_energy_j, r.blocking_force_n, e) for n, r in results.items()}
         assert force["cylindrical"] > max(force["ribbed"], force["pleated"])
@@ -165,14 +167,8 @@ def test_pleated_takes_most_energy(results):
     assert top["pleated"] == max(top.values())
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="Algorithm 3.1's free plane-strain tube lets the cylindrical Ecoflex channel balloon "
-    "to ~21 mm (x65 end wall, hoop strain 2.6) before the fit's strain limit: ~7 N against the "
-    "pleated segment's ~3.3 N; the restraint of the channel by the body and its closed ends is "
-    "not modelled",
-)
 def test_pleated_reaches_the_highest_force(results):
+    """Thesis 3.2.2.4 (fifth observation, force): each segment blocked up to its own limit."""
     top = {n: r.blocking_force_n[-1] for n, r in results.items()}
     assert top["pleated"] == max(top.values())
 
