@@ -22,6 +22,13 @@ from fabkit.units import mm_to_m
 from .envelope import HullModel
 from .ik import ArmKinematics
 
+#: The thesis' measured bend limit of its cylindrical arm segments (3.6.6: "can be actuated up
+#: to a bend angle of about 60 deg", set on the rig as the lower of the stroke and the
+#: over-inflation limit, 5.4.1). A rig parameter for reproductions of its experiments, not a
+#: prediction: :func:`arm_model` derives the limit of a generated design from its analysis.
+THESIS_Q_LIMIT_RAD = float(np.deg2rad(60.0))
+THESIS_Q_LIMIT_SOURCE = "thesis 3.6.6: measured limit of the cylindrical segments, about 60 deg"
+
 
 @dataclass(frozen=True)
 class ArmModel:

@@ -37,8 +37,10 @@ PLACEMENT_SIGMA_M = 0.005
 ROLL_OFFSET_M = 0.01
 ROLL_TIME_S = 0.3
 #: Five object locations in the workspace of the six-segment arm with its base at the origin
-#: pointing +y (the thesis uses five locations, 7.1.3, without coordinates: our choice).
-LOCATIONS = ((0.15, 0.25), (-0.10, 0.20), (0.20, 0.15), (0.00, 0.30), (-0.20, 0.15))
+#: pointing +y (the thesis uses five locations, 7.1.3, without coordinates: our choice), each
+#: at least one grid step inside the region where Algorithm 5.5 finds an approach at the rig's
+#: 60 deg limit (a 5 cm grid scan of ``plan_grasp`` feasibility: y from ~0.20-0.25 to ~0.40 m).
+LOCATIONS = ((0.15, 0.30), (-0.10, 0.32), (0.22, 0.27), (0.00, 0.34), (-0.20, 0.28))
 
 
 @dataclass(frozen=True)

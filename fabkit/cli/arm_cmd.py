@@ -27,7 +27,8 @@ _arm_options = [
         "q_limit",
         default=None,
         metavar="ANGLE",
-        help="Override the analysed curvature limit per segment (e.g. 60deg).",
+        help="Curvature limit per segment: an angle (e.g. 45deg), 'analysis' (the "
+        "generated design's, the default) or 'thesis' (the rig's measured 60 deg).",
     ),
 ]
 
@@ -45,9 +46,13 @@ def _model(segment, count, effector, q_limit, env=None):
 
     arm = build_arm(ArmParams(segment=segment, segment_count=count, end_effector=effector))
     model = arm_model(arm, base_angle=env.base_angle if env is not None else 0.0)
-    if q_limit is not None:
+    if q_limit == "thesis":
+        from fabkit.control.arm import THESIS_Q_LIMIT_RAD, THESIS_Q_LIMIT_SOURCE
+
+        model = model.with_limit(THESIS_Q_LIMIT_RAD, THESIS_Q_LIMIT_SOURCE)
+    elif q_limit is not None and q_limit != "analysis":
         model = model.with_limit(parse_quantity(q_limit, "rad", parameter="--q-limit"), "--q-limit")
-    elif env is not None and env.arm_q_limit is not None:
+    elif q_limit is None and env is not None and env.arm_q_limit is not None:
         model = model.with_limit(env.arm_q_limit, "environment file (arm.q_limit_rad)")
     return arm, model
 
@@ -245,13 +250,16 @@ def grasp(obj, segment, count, effector, q_limit, base_angle, plot_path, force, 
 @click.option("--seed", type=int, default=0, show_default=True)
 @json_option
 def grasp_trials(segment, count, effector, q_limit, repeats, dead_band, seed, as_json) -> None:
-    """Thesis 7.1.3 in simulation: grasp and place at five locations, REPEATS times each."""
+    """Thesis 7.1.3 in simulation: grasp and place at five locations, REPEATS times each.
+
+    A reproduction of the thesis' rig, so the curvature limit defaults to its measured 60 deg
+    (``--q-limit analysis`` uses the generated design's)."""
     from dataclasses import replace
 
     from fabkit.control.scenarios import Tracking, grasp_and_place_trials
     from fabkit.units import parse_quantity
 
-    _, model = _model(segment, count, effector, q_limit)
+    _, model = _model(segment, count, effector, "thesis" if q_limit is None else q_limit)
     model = replace(model, base_angle=float(np.pi / 2))
     tracking = Tracking(dead_band_rad=parse_quantity(dead_band, "rad", parameter="--dead-band"))
     result = grasp_and_place_trials(
@@ -265,6 +273,9 @@ def grasp_trials(segment, count, effector, q_limit, repeats, dead_band, seed, as
     if as_json:
         emit_json(data)
         return
+    click.echo(
+        f"curvature limit {np.rad2deg(model.q_limit_rad):.1f} deg ({model.sources['q_limit_rad']})"
+    )
     click.echo(
         f"{data['successes']} of {data['trials']} placed (thesis: 23 of 25); mean "
         f"approach {data['mean_approach_time_s'] or float('nan'):.1f} s, return "

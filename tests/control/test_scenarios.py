@@ -58,4 +58,29 @@ def test_cli_grasp_trials_json():
     assert result.exit_code == 0, result.output
     data = json.loads(result.output)
     assert data["trials"] == 5 and data["thesis"] == {"successes": 23, "trials": 25}
-    assert "q_limit_rad" in data["model"]["sources"]
+    # a reproduction of the rig: its measured 60 deg limit unless told otherwise
+    assert data["model"]["q_limit_deg"] == pytest.approx(60.0)
+    assert data["model"]["sources"]["q_limit_rad"].startswith("thesis 3.6.6")
+    assert data["successes"] >= 3
+
+
+def test_cli_q_limit_choices():
+    import json
+
+    from click.testing import CliRunner
+
+    from fabkit.cli.main import cli
+
+    runner = CliRunner()
+    analysed = json.loads(runner.invoke(cli, ["arm", "show", "--json"]).output)["model"]
+    default = json.loads(
+        runner.invoke(cli, ["arm", "show", "--q-limit", "analysis", "--json"]).output
+    )["model"]
+    thesis = json.loads(
+        runner.invoke(cli, ["arm", "show", "--q-limit", "thesis", "--json"]).output
+    )["model"]
+    assert default["q_limit_rad"] == analysed["q_limit_rad"]
+    assert analysed["sources"]["q_limit_rad"].startswith("characterize(cylindrical)")
+    assert thesis["q_limit_deg"] == pytest.approx(60.0)
+    bad = runner.invoke(cli, ["arm", "show", "--q-limit", "steep"])
+    assert bad.exit_code == 2 and "--q-limit" in bad.output
