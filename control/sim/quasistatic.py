@@ -10,14 +10,19 @@ Per side, from the piston position ``s`` [m]:
    ``V_d - A s + V_ch(q)``, so the gauge pressure is
    ``p = p_atm (V_d + V_0) / (V_d - A s + V_ch) - p_atm``, the closed-form inverse of
    :func:`fabkit.analysis.characterize.supplied_volume` (the tests check the round trip).
-2. **Chamber volume**: ``V_ch = V_0 + G q`` on the agonist and ``V_0 - G q`` on the antagonist,
-   the bending part of :mod:`fabkit.analysis.bending` (virtual work ``dV = G dtheta``). The wall
-   ballooning of Algorithm 3.1 is left out: it adds well under 1 ml against the ~170 ml of air
-   in the default supply, which dominates the compliance.
+2. **Chamber volume**: ``V_ch = V_0 s(p) + G(p) q`` on the agonist and ``V_0 s(p) - G(p) q``
+   on the antagonist: the wall ballooning ``s(p)`` (the thick-walled tube) and the bending
+   part ``dV = G dtheta`` (virtual work) of :mod:`fabkit.analysis.bending`. The pressure then
+   appears on both sides of the gas law; it is solved per chamber by bisection (the residual is
+   monotone in ``p``).
 3. **Curvature** (the moment law of :mod:`fabkit.analysis.bending`, chosen over the tabulated
    characterization because it handles two opposed pressures): the net follower moment
-   ``M = G_a p_a - G_b p_b`` with the actuation gains ``G = dM/dp`` of
-   :mod:`fabkit.analysis.sections` bends the segment to ``q_s = M L / EI``.
+   ``M = G_a(p_a) p_a - G_b(p_b) p_b`` bends the segment to ``q_s = M L / EI(p_a, p_b)``, with
+   the gains ``G(p)`` of the ballooned lumen and ``EI`` stiffened by both rings
+   (``EI_0 + dEI(p_a) + dEI(p_b)``). A :class:`SegmentModel` without lumen tables (given by
+   hand) keeps the rest values ``G = G_0``, ``s = 1``, ``EI = EI_0``; pressures beyond the end
+   of a table (the segment's material limit) hold its last row and are flagged in
+   :attr:`PlantState.beyond_limit`.
 4. **First-order lag** ``dq/dt = (q_s - q) / tau`` (exact discretisation), with ``tau`` the
    Kelvin-Voigt retardation time ``d / k`` of :mod:`fabkit.analysis.impedance` (thesis 7.2.2.2,
    about 0.2 s): the segment's viscous creep toward its static shape; the pressure equalisation
@@ -36,7 +41,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -49,7 +54,13 @@ from fabkit.params import Params, param
 if TYPE_CHECKING:
     from fabkit.actuators.base import Actuator
 
-__all__ = ["PlantState", "QuasiStaticArmPlant", "QuasiStaticParams", "SegmentModel"]
+__all__ = [
+    "LumenTable",
+    "PlantState",
+    "QuasiStaticArmPlant",
+    "QuasiStaticParams",
+    "SegmentModel",
+]
 
 #: Piston positions may leave [0, stroke] by this much (m) before they are rejected (float noise
 #: of the controller's clipping).
@@ -58,6 +69,46 @@ STROKE_TOL_M = 1e-9
 #: ``G^2 L p_abs / (EI V_gas)``, ~4e-3 for the default ribbed segment, so few iterations suffice.
 EQUILIBRIUM_TOL_RAD = 1e-12
 EQUILIBRIUM_MAX_ITER = 100
+
+
+#: Pressure solve per chamber: residual tolerance [Pa] and iteration cap (Illinois converges
+#: in ~10 iterations from the [vacuum, empty-chamber] bracket).
+PRESSURE_TOL_PA = 1e-6
+PRESSURE_ITERATIONS = 100
+#: Samples per chamber of the resampled lumen tables (uniform in pressure up to the limit);
+#: against the 400-step analysis grid the interpolated moment differs by < 1e-4 (tested).
+LUMEN_SAMPLES = 513
+
+
+@dataclass(frozen=True, eq=False)
+class LumenTable:
+    """The pressure-dependent lumen of one side (:func:`fabkit.analysis.bending.bending_curve`
+    up to its material limit): gain ``G(p) = M / p``, wall-ballooning areal stretch ``s(p)``
+    and series bending stiffness ``EI(p)`` on a rising gauge-pressure grid (SI)."""
+
+    pressure_pa: np.ndarray
+    gain_Nm_per_Pa: np.ndarray
+    areal_stretch: np.ndarray
+    EI_Nm2: np.ndarray
+
+    @classmethod
+    def from_curve(cls, curve) -> LumenTable:
+        p = np.asarray(curve.pressure_pa, float)
+        gain = np.empty_like(p)
+        gain[1:] = curve.moment_Nm[1:] / p[1:]
+        gain[0] = curve.model.gain_Nm_per_Pa
+        return cls(p, gain, np.asarray(curve.areal_stretch), np.asarray(curve.EI_Nm2))
+
+    @property
+    def limit_pa(self) -> float:
+        return float(self.pressure_pa[-1])
+
+    def at(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``G``, ``s`` and ``EI`` at gauge pressures ``p`` (held beyond the table's ends)."""
+        g = np.interp(p, self.pressure_pa, self.gain_Nm_per_Pa)
+        st = np.interp(p, self.pressure_pa, self.areal_stretch)
+        ei = np.interp(p, self.pressure_pa, self.EI_Nm2)
+        return g, st, ei
 
 
 @dataclass(frozen=True)
@@ -72,6 +123,7 @@ class SegmentModel:
     volume_agonist_m3: float
     volume_antagonist_m3: float
     source: str = "given"
+    lumen: tuple[LumenTable, LumenTable] | None = field(default=None, compare=False)
 
     def __post_init__(self) -> None:
         for name in ("length_m", "EI_Nm2"):
@@ -102,10 +154,11 @@ class SegmentModel:
         return self.EI_Nm2 / self.length_m
 
     @classmethod
-    def from_actuator(cls, actuator: Actuator) -> SegmentModel:
+    def from_actuator(cls, actuator: Actuator, *, lumen: bool = True) -> SegmentModel:
         """Both sides of a generated bidirectional segment through
-        :func:`fabkit.analysis.bending.chamber_model` (sections sliced from its solids)."""
-        from fabkit.analysis.bending import chamber_model
+        :func:`fabkit.analysis.bending.chamber_model` (sections sliced from its solids) and,
+        with ``lumen``, their pressure-dependent lumen tables up to the material limit."""
+        from fabkit.analysis.bending import bending_curve, chamber_model
 
         sides = {c.side for c in actuator.chambers}
         if not {"agonist", "antagonist"} <= sides:
@@ -116,6 +169,11 @@ class SegmentModel:
                 value=actuator.morphology,
             )
         a, b = chamber_model(actuator, "agonist"), chamber_model(actuator, "antagonist")
+        tables = None
+        if lumen:
+            # up to the material limit only (no angle cap: the plant's curvature is signed)
+            curves = [bending_curve(m, 1e7, max_angle_rad=math.inf) for m in (a, b)]
+            tables = (LumenTable.from_curve(curves[0]), LumenTable.from_curve(curves[1]))
         return cls(
             length_m=a.length_m,
             EI_Nm2=a.EI_Nm2,
@@ -124,6 +182,7 @@ class SegmentModel:
             volume_agonist_m3=a.chamber_volume_m3,
             volume_antagonist_m3=b.chamber_volume_m3,
             source=f"analysis.bending.chamber_model({actuator.morphology})",
+            lumen=tables,
         )
 
 
@@ -169,13 +228,15 @@ class QuasiStaticParams(Params):
 @dataclass(frozen=True)
 class PlantState:
     """Snapshot: time [s], curvature ``q`` (n,), gauge pressures (n, 2) [Pa], piston
-    positions (n, 2) [m] and which segments are stuck (n,)."""
+    positions (n, 2) [m], which segments are stuck (n,) and which chambers are past the end of
+    their lumen table, the material limit (n, 2)."""
 
     t: float
     q: np.ndarray
     pressure_pa: np.ndarray
     pistons_m: np.ndarray
     stuck: np.ndarray
+    beyond_limit: np.ndarray | None = None
 
 
 class QuasiStaticArmPlant:
@@ -200,6 +261,10 @@ class QuasiStaticArmPlant:
             [[s.gain_agonist_Nm_per_Pa, s.gain_antagonist_Nm_per_Pa] for s in seg]
         )
         self._v0 = np.array([[s.volume_agonist_m3, s.volume_antagonist_m3] for s in seg])
+        self._ei0 = self._k * self._length
+        self._tables = [s.lumen for s in seg]
+        self._nonlinear = any(t is not None for t in self._tables)
+        self._stack_tables()
         self.reset(q0)
 
     # ---- geometry of the supply -------------------------------------------------------
@@ -231,22 +296,90 @@ class QuasiStaticArmPlant:
             )
         return np.clip(x, 0.0, self.stroke_m)
 
+    def _stack_tables(self) -> None:
+        """Resample every chamber's lumen table onto ``LUMEN_SAMPLES`` points of its own
+        uniform grid ``[0, limit]`` so that :meth:`_lumen` interpolates all chambers at once."""
+        n = self.n
+        u = np.linspace(0.0, 1.0, LUMEN_SAMPLES)
+        self._limit = np.full((n, 2), np.inf)
+        self._g_tab = np.repeat(self._gain[:, :, None], LUMEN_SAMPLES, axis=2)
+        self._s_tab = np.ones((n, 2, LUMEN_SAMPLES))
+        self._dei_tab = np.zeros((n, 2, LUMEN_SAMPLES))
+        for i, tables in enumerate(self._tables):
+            for j, table in enumerate(tables or ()):
+                grid = u * table.limit_pa
+                g, st, ei = table.at(grid)
+                self._limit[i, j] = table.limit_pa
+                self._g_tab[i, j], self._s_tab[i, j] = g, st
+                self._dei_tab[i, j] = ei - table.EI_Nm2[0]
+        # one (3, 2n * samples) array and each chamber's row offset, for a single gather
+        self._tabs = np.stack([self._g_tab, self._s_tab, self._dei_tab]).reshape(3, -1)
+        self._rows = np.arange(2 * n) * LUMEN_SAMPLES
+
+    def _lumen(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Gains ``G`` (n, 2), areal stretches ``s`` (n, 2) and ``EI`` (n,) at pressures ``p``
+        (module docstring, steps 2-3); rest values for segments without lumen tables."""
+        with np.errstate(invalid="ignore"):
+            u = np.clip(np.where(np.isinf(self._limit), 0.0, p / self._limit), 0.0, 1.0)
+        x = (u * (LUMEN_SAMPLES - 1)).ravel()
+        k = np.minimum(x.astype(int), LUMEN_SAMPLES - 2)
+        w = x - k
+        flat = self._rows + k
+        lo, hi = self._tabs[:, flat], self._tabs[:, flat + 1]
+        g, st, dei = (lo + w * (hi - lo)).reshape((3, *p.shape))
+        return g, st, self._ei0 + dei.sum(axis=1)
+
     def pressures(self, pistons, q=None) -> np.ndarray:
         """Gauge pressures ``(n, 2)`` [Pa] at piston positions and curvature ``q`` (default the
         current state): isothermal compression of the sealed air (module docstring, step 1-2)."""
         x = self._check_pistons(pistons)
         qq = self.q if q is None else np.asarray(q, dtype=float)
         sign = np.array([1.0, -1.0])
-        chamber = np.maximum(self._v0 + sign * self._gain * qq[:, None], 0.0)
         vd, patm = self.supply.dead_volume_m3, self.supply.p_atm_pa
-        gas = vd - self.params.bore_area_m2 * x + chamber
-        return patm * (vd + self._v0) / gas - patm
+        held = vd - self.params.bore_area_m2 * x
+        if not self._nonlinear:
+            chamber = np.maximum(self._v0 + sign * self._gain * qq[:, None], 0.0)
+            return patm * (vd + self._v0) / (held + chamber) - patm
+        # root of r(p) = p - gas_law(p), increasing in p, by the Illinois variant of regula
+        # falsi (superlinear, never leaves its bracket): from a vacuum to an empty chamber
+        v0 = vd + self._v0
+
+        def residual(pp: np.ndarray) -> np.ndarray:
+            gain, stretch, _ = self._lumen(pp)
+            chamber = np.maximum(self._v0 * stretch + sign * gain * qq[:, None], 0.0)
+            return pp - (patm * v0 / (held + chamber) - patm)
+
+        a = np.full(x.shape, -patm * (1.0 - 1e-12))
+        b = patm * v0 / held - patm
+        fa, fb = residual(a), residual(b)
+        side = np.zeros(x.shape)
+        for _ in range(PRESSURE_ITERATIONS):
+            c = (a * fb - b * fa) / (fb - fa)
+            fc = residual(c)
+            if np.max(np.abs(fc)) < PRESSURE_TOL_PA:
+                return c
+            left = np.sign(fc) == np.sign(fa)
+            # replace the endpoint on the same side as c; halve the stale one's value (Illinois)
+            a, fa = np.where(left, c, a), np.where(left, fc, fa)
+            b, fb = np.where(left, b, c), np.where(left, fb, fc)
+            fb = np.where(left & (side > 0), fb / 2, fb)
+            fa = np.where(~left & (side < 0), fa / 2, fa)
+            side = np.where(left, 1.0, -1.0)
+        return c
+
+    def _curvature_at(self, p: np.ndarray) -> np.ndarray:
+        """``q_s = (G_a p_a - G_b p_b) L / EI`` (step 3)."""
+        gain, _, ei = self._lumen(p) if self._nonlinear else (self._gain, None, self._ei0)
+        moment = gain[:, 0] * p[:, 0] - gain[:, 1] * p[:, 1]
+        return moment * self._length / ei
 
     def static_curvature(self, pistons, q=None) -> np.ndarray:
-        """``q_s = (G_a p_a - G_b p_b) L / EI`` at the pressures of :meth:`pressures`."""
-        p = self.pressures(pistons, q)
-        moment = self._gain[:, 0] * p[:, 0] - self._gain[:, 1] * p[:, 1]
-        return moment / self._k
+        """The static curvature at the pressures of :meth:`pressures` (step 3)."""
+        return self._curvature_at(self.pressures(pistons, q))
+
+    def beyond_limit(self, p: np.ndarray) -> np.ndarray:
+        """Chambers ``(n, 2)`` whose pressure is past the end of their lumen table."""
+        return np.asarray(p) > self._limit
 
     def equilibrium(self, pistons) -> np.ndarray:
         """The self-consistent static curvature (fixed point of :meth:`static_curvature`)."""
@@ -272,7 +405,7 @@ class QuasiStaticArmPlant:
             raise ValidationError(f"dt = {dt!r}: must be finite and > 0", parameter="dt", value=dt)
         x = self._check_pistons(piston_positions)
         p = self.pressures(x)
-        q_s = (self._gain[:, 0] * p[:, 0] - self._gain[:, 1] * p[:, 1]) / self._k
+        q_s = self._curvature_at(p)
         alpha = 1.0 - math.exp(-dt / self.params.time_constant_s)
         if self.params.static_friction_Nm > 0.0:
             self.q = self._stick_slip(q_s, alpha)
@@ -298,5 +431,10 @@ class QuasiStaticArmPlant:
     @property
     def state(self) -> PlantState:
         return PlantState(
-            self.t, self.q.copy(), self._pressure.copy(), self._pistons.copy(), self.stuck.copy()
+            self.t,
+            self.q.copy(),
+            self._pressure.copy(),
+            self._pistons.copy(),
+            self.stuck.copy(),
+            self.beyond_limit(self._pressure),
         )

@@ -130,3 +130,64 @@ def test_validation():
         plant.step([0.0, 0.0, 0.0], 1e-3)
     with pytest.raises(ValidationError, match="EI_Nm2"):
         SegmentModel(0.05, 0.0, 1e-7, 1e-7, 1e-6, 1e-6)
+
+
+# ---- the ballooned-lumen plant of a generated segment -------------------------------------
+
+
+@pytest.fixture(scope="module")
+def cylindrical_segment():
+    from fabkit.actuators import get_morphology
+
+    m = get_morphology("cylindrical")
+    return SegmentModel.from_actuator(m.build(m.params_class()))
+
+
+def test_lumen_tables_are_the_bending_curve(cylindrical_segment):
+    from fabkit.analysis.bending import bending_curve
+
+    table = cylindrical_segment.lumen[0]
+    assert table.gain_Nm_per_Pa[0] == pytest.approx(cylindrical_segment.gain_agonist_Nm_per_Pa)
+    assert np.all(np.diff(table.gain_Nm_per_Pa) >= 0) and np.all(np.diff(table.EI_Nm2) >= 0)
+    # the plant's static law at (p, 0) is the characterization's free angle M L / EI(p)
+    plant = QuasiStaticArmPlant([cylindrical_segment])
+    p = np.linspace(1e3, 0.99 * table.limit_pa, 7)
+    q = [plant._curvature_at(np.array([[pi, 0.0]]))[0] for pi in p]
+    from fabkit.actuators import get_morphology
+    from fabkit.analysis.bending import chamber_model
+
+    m = get_morphology("cylindrical")
+    curve = bending_curve(chamber_model(m.build(m.params_class())), 1e7, max_angle_rad=math.inf)
+    np.testing.assert_allclose(q, np.interp(p, curve.pressure_pa, curve.angle_rad), rtol=1e-3)
+
+
+def test_lumen_plant_solves_the_gas_law(cylindrical_segment):
+    plant = QuasiStaticArmPlant([cylindrical_segment] * 2)
+    x = np.array([[0.2, 0.05], [0.0, 0.1]]) * plant.stroke_m
+    q = np.array([0.1, -0.05])
+    p = plant.pressures(x, q)
+    g, s, _ = plant._lumen(p)
+    chamber = plant._v0 * s + np.array([1.0, -1.0]) * g * q[:, None]
+    vd, patm = plant.supply.dead_volume_m3, plant.supply.p_atm_pa
+    gas = vd - plant.params.bore_area_m2 * x + chamber
+    np.testing.assert_allclose((p + patm) * gas, patm * (vd + plant._v0), rtol=1e-10)
+
+
+def test_lumen_plant_is_linear_at_small_pressure_and_stiffer_in_gain_beyond(cylindrical_segment):
+    lumen = QuasiStaticArmPlant([cylindrical_segment])
+    rest = QuasiStaticArmPlant([SegmentModel(**{**cylindrical_segment.__dict__, "lumen": None})])
+    small = np.array([[1e-3 * lumen.stroke_m, 0.0]])
+    assert lumen.equilibrium(small)[0] == pytest.approx(rest.equilibrium(small)[0], rel=2e-2)
+    big = np.array([[0.2 * lumen.stroke_m, 0.0]])
+    assert lumen.equilibrium(big)[0] > 2.0 * rest.equilibrium(big)[0]
+
+
+def test_lumen_plant_is_antisymmetric_and_flags_the_limit(cylindrical_segment):
+    plant = QuasiStaticArmPlant([cylindrical_segment])
+    x = np.array([[0.15, 0.02]]) * plant.stroke_m
+    q = plant.equilibrium(x)
+    assert plant.equilibrium(x[:, ::-1])[0] == pytest.approx(-q[0], rel=1e-9)
+    assert not plant.beyond_limit(plant.pressures(x, q)).any()
+    over = np.array([[0.6 * plant.stroke_m, 0.0]])
+    plant.step(over, 1e-2)
+    assert plant.state.beyond_limit[0, 0] and not plant.state.beyond_limit[0, 1]
