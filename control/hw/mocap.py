@@ -1,0 +1,737 @@
+"""Motion capture: a NatNet 3.x client and Algorithm 5.1 on groups of four markers (3.6.9, 7.2.2.1).
+
+The thesis rig tracks "groups of four markers ... placed at the root and the end of each
+individual segment", and "the degree of curvature of a segment is evaluated by measuring the
+relative rotation between each end of a segment" (3.6.9); the OptiTrack system streams them with
+NaturalPoint's NatNet protocol over UDP.
+
+Bitstream (NatNet 3.0/3.1; NatNet SDK ``PacketClient.cpp``, little-endian): every packet starts
+with ``uint16 message id, uint16 payload bytes``. NAT_FRAMEOFDATA (7) is
+
+    int32 frame number
+    int32 marker sets; each: name (NUL-terminated), int32 markers, markers x float32[3]
+    int32 unlabeled markers (deprecated); each float32[3]
+    int32 rigid bodies; each: int32 id, float32[3] position, float32[4] quaternion (qx qy qz
+        qw), float32 mean marker error, int16 params (bit 0: tracking valid)
+    int32 skeletons; each: int32 id, int32 rigid bodies, rigid bodies as above
+    int32 labeled markers; each: int32 id, float32[3], float32 size, int16 params (bit 0:
+        occluded), float32 residual
+    int32 force plates, then int32 devices; each: int32 id, int32 channels; each channel:
+        int32 samples, samples x float32
+    uint32 timecode, uint32 timecode sub-frame, float64 timestamp [s], uint64 mid-exposure,
+        data-received and transmit stamps [host clock ticks], int16 params, int32 end tag (0)
+
+NAT_CONNECT (0) and NAT_SERVERINFO (1) carry ``sSender``: a 256-byte NUL-padded application
+name, uint8[4] application version and uint8[4] NatNet version. Only NatNet 3.x is supported:
+4.x adds per-section byte counts and 2.x lays rigid bodies out differently, so a server that
+answers with another major version is refused with ``UnsupportedVersionError``.
+
+Transport: multicast (Motive's default: group 239.255.42.99, data port 1511) or unicast, where
+the server streams to the address that sent NAT_CONNECT to its command port (1510), so the
+client's command socket is also its data socket.
+
+Frames from markers: each marker set (one per segment end, ``S0`` .. ``Sn``) holds the four
+plate markers in their defined order; their rigid fit (2D Kabsch in the arm's plane) gives the
+pose ``[x, y, theta]`` of the segment end on the neutral axis, and ``fabkit.control.ik`` gives
+the degrees of curvature (relative rotations), the arc lengths (Algorithm 5.1) and curvatures.
+A marker reported at the origin or as NaN is occluded; a group with fewer than three markers,
+a fit residual above ``residual_tol_m`` or an arc length far from the nominal makes the frame
+unusable: the estimator holds the last good estimate, flags it ``held``, and reports
+``timed_out`` once nothing good has arrived for ``hold_timeout_s`` (the caller then latches the
+safe state).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import select
+import socket
+import struct
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fabkit.errors import FabkitError, HardwareError, ValidationError
+
+from ..ik import configuration_from_frames
+
+__all__ = [
+    "DEFAULT_COMMAND_PORT",
+    "DEFAULT_DATA_PORT",
+    "DEFAULT_MULTICAST_GROUP",
+    "NAT_CONNECT",
+    "NAT_FRAMEOFDATA",
+    "NAT_SERVERINFO",
+    "SUPPORTED_VERSION",
+    "ArmMarkers",
+    "ClientStats",
+    "ConfigurationEstimator",
+    "Estimate",
+    "FrameOfData",
+    "LabeledMarker",
+    "MalformedPacketError",
+    "NatNetClient",
+    "RigidBody",
+    "ServerInfo",
+    "UnsupportedVersionError",
+    "arm_to_mocap",
+    "encode_sender",
+    "fit_plate",
+    "mocap_to_arm",
+    "parse_packet",
+    "parse_sender",
+]
+
+log = logging.getLogger(__name__)
+
+# NatNet message ids (NatNetTypes.h).
+NAT_CONNECT = 0
+NAT_SERVERINFO = 1
+NAT_FRAMEOFDATA = 7
+DEFAULT_COMMAND_PORT = 1510  # Motive's default command port
+DEFAULT_DATA_PORT = 1511  # Motive's default data port
+DEFAULT_MULTICAST_GROUP = "239.255.42.99"  # Motive's default multicast group
+SUPPORTED_VERSION = (3, 0)  # the NatNet bitstream this module parses (3.0 and 3.1 are equal)
+MAX_NAME = 256  # NatNet MAX_NAMELENGTH
+MAX_PACKET = 65507  # the largest UDP payload over IPv4
+HEADER = struct.Struct("<HH")
+SENDER = struct.Struct(f"<{MAX_NAME}s4B4B")
+
+_I32 = struct.Struct("<i")
+_RIGID = struct.Struct("<i3f4ffh")  # 38 bytes
+_LABELED = struct.Struct("<i3ffhf")  # 26 bytes
+_SUFFIX = struct.Struct("<IIdQQQhi")  # timecode .. end tag: 46 bytes
+
+#: Fewest markers of a group that still fix its pose with one marker of redundancy.
+MIN_MARKERS = 3
+#: Largest RMS distance (m) of a group's markers from the fitted plate: the markers are rigid
+#: on their plate and OptiTrack reports sub-millimetre marker errors, so 3 mm means a swapped
+#: or ghost marker.
+RESIDUAL_TOL_M = 3e-3
+#: Largest relative deviation of a measured arc length from the nominal one (Algorithm 5.1):
+#: the segments are inextensible along the constraint layer, so 25 % means a bad frame.
+LENGTH_TOL = 0.25
+#: Hold the last good estimate at most this long before reporting a timeout: five frames of
+#: the thesis' ~17 ms control period (7.2.2.1), a choice, not a thesis number.
+HOLD_TIMEOUT_S = 0.1
+
+
+class MalformedPacketError(HardwareError):
+    """A NatNet packet was truncated, had the wrong size or impossible contents."""
+
+
+class UnsupportedVersionError(HardwareError):
+    """The server speaks a NatNet version this client does not parse."""
+
+
+@dataclass(frozen=True)
+class RigidBody:
+    id: int
+    position: tuple[float, float, float]
+    orientation: tuple[float, float, float, float]  # qx, qy, qz, qw
+    mean_error: float
+    tracking_valid: bool
+
+
+@dataclass(frozen=True)
+class LabeledMarker:
+    id: int
+    position: tuple[float, float, float]
+    size: float
+    occluded: bool
+    residual: float
+
+
+@dataclass(frozen=True, eq=False)
+class FrameOfData:
+    """One NAT_FRAMEOFDATA packet (NatNet 3.x); marker coordinates in metres."""
+
+    number: int
+    marker_sets: dict[str, np.ndarray]
+    unlabeled: np.ndarray
+    rigid_bodies: tuple[RigidBody, ...]
+    labeled_markers: tuple[LabeledMarker, ...]
+    timecode: int = 0
+    timecode_sub: int = 0
+    timestamp: float = 0.0
+    stamp_exposure: int = 0
+    stamp_received: int = 0
+    stamp_transmit: int = 0
+    params: int = 0
+
+
+@dataclass(frozen=True)
+class ServerInfo:
+    """``sSender``: application name and versions (of NAT_CONNECT and NAT_SERVERINFO)."""
+
+    name: str
+    app_version: tuple[int, int, int, int]
+    natnet_version: tuple[int, int, int, int]
+
+
+class _Reader:
+    """Bounds-checked cursor over a payload; every overrun is a ``MalformedPacketError``."""
+
+    def __init__(self, data: bytes | memoryview) -> None:
+        self.data = memoryview(data)
+        self.pos = 0
+
+    def remaining(self) -> int:
+        return len(self.data) - self.pos
+
+    def unpack(self, st: struct.Struct) -> tuple:
+        if self.remaining() < st.size:
+            raise MalformedPacketError(
+                f"natnet packet truncated at byte {self.pos}: need {st.size}, "
+                f"have {self.remaining()}"
+            )
+        out = st.unpack_from(self.data, self.pos)
+        self.pos += st.size
+        return out
+
+    def count(self, what: str, item_size: int) -> int:
+        (n,) = self.unpack(_I32)
+        if n < 0 or n * item_size > self.remaining():
+            raise MalformedPacketError(
+                f"natnet packet: {what} count {n} does not fit the {self.remaining()} bytes left"
+            )
+        return n
+
+    def floats(self, n: int) -> np.ndarray:
+        size = 4 * n
+        if self.remaining() < size:
+            raise MalformedPacketError(f"natnet packet truncated at byte {self.pos}")
+        out = np.frombuffer(self.data, dtype="<f4", count=n, offset=self.pos).astype(float)
+        self.pos += size
+        return out
+
+    def name(self) -> str:
+        window = bytes(self.data[self.pos : self.pos + MAX_NAME])
+        end = window.find(b"\0")
+        if end < 0:
+            raise MalformedPacketError(
+                f"natnet packet: name at byte {self.pos} is not NUL-terminated within "
+                f"{MAX_NAME} bytes"
+            )
+        try:
+            text = window[:end].decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise MalformedPacketError(f"natnet packet: name is not UTF-8 ({exc})") from exc
+        self.pos += end + 1
+        return text
+
+
+def _rigid_body(r: _Reader) -> RigidBody:
+    rid, x, y, z, qx, qy, qz, qw, err, params = r.unpack(_RIGID)
+    return RigidBody(rid, (x, y, z), (qx, qy, qz, qw), err, bool(params & 0x01))
+
+
+def _skip_channels(r: _Reader, what: str) -> None:
+    for _ in range(r.count(what, 8)):
+        r.unpack(_I32)  # id
+        for _ in range(r.count(f"{what} channel", 4)):
+            r.floats(r.count(f"{what} sample", 4))
+
+
+def _parse_frame(payload: memoryview) -> FrameOfData:
+    r = _Reader(payload)
+    (number,) = r.unpack(_I32)
+    sets: dict[str, np.ndarray] = {}
+    for _ in range(r.count("marker set", 5)):
+        name = r.name()
+        k = r.count(f"marker set {name!r} marker", 12)
+        if name in sets:
+            raise MalformedPacketError(f"natnet packet: marker set {name!r} appears twice")
+        sets[name] = r.floats(3 * k).reshape(k, 3)
+    n_unlabeled = r.count("unlabeled marker", 12)
+    unlabeled = r.floats(3 * n_unlabeled).reshape(n_unlabeled, 3)
+    bodies = [_rigid_body(r) for _ in range(r.count("rigid body", _RIGID.size))]
+    for _ in range(r.count("skeleton", 8)):
+        r.unpack(_I32)
+        bodies.extend(_rigid_body(r) for _ in range(r.count("skeleton bone", _RIGID.size)))
+    labeled = []
+    for _ in range(r.count("labeled marker", _LABELED.size)):
+        mid, x, y, z, size, params, residual = r.unpack(_LABELED)
+        labeled.append(LabeledMarker(mid, (x, y, z), size, bool(params & 0x01), residual))
+    _skip_channels(r, "force plate")
+    _skip_channels(r, "device")
+    tc, tc_sub, stamp, exposure, received, transmit, params, _eod = r.unpack(_SUFFIX)
+    if r.remaining():
+        raise MalformedPacketError(
+            f"natnet packet: {r.remaining()} bytes after the end of the frame of data"
+        )
+    return FrameOfData(
+        number,
+        sets,
+        unlabeled,
+        tuple(bodies),
+        tuple(labeled),
+        tc,
+        tc_sub,
+        stamp,
+        exposure,
+        received,
+        transmit,
+        params,
+    )
+
+
+def encode_sender(
+    name: str, app_version=(1, 0, 0, 0), natnet_version=(*SUPPORTED_VERSION, 0, 0)
+) -> bytes:
+    """The ``sSender`` block of NAT_CONNECT / NAT_SERVERINFO."""
+    raw = name.encode("utf-8")[: MAX_NAME - 1]
+    return SENDER.pack(raw, *app_version, *natnet_version)
+
+
+def parse_sender(payload: bytes | memoryview) -> ServerInfo:
+    """Decode ``sSender`` (later fields of a 3.x server description are ignored)."""
+    if len(payload) < SENDER.size:
+        raise MalformedPacketError(
+            f"natnet server info: {len(payload)} bytes, need at least {SENDER.size}"
+        )
+    fields = SENDER.unpack_from(payload, 0)
+    name = fields[0].split(b"\0", 1)[0].decode("utf-8", errors="replace")
+    return ServerInfo(name, tuple(fields[1:5]), tuple(fields[5:9]))
+
+
+def parse_packet(data: bytes | memoryview) -> tuple[int, FrameOfData | ServerInfo | bytes]:
+    """``(message id, content)`` of one NatNet 3.x packet.
+
+    Frames of data become ``FrameOfData``, server info / connect packets ``ServerInfo``; other
+    messages are returned as raw payload bytes. Any inconsistency (a payload size that does not
+    match, a count that cannot fit, a truncated field, trailing bytes) raises
+    ``MalformedPacketError``.
+    """
+    view = memoryview(data)
+    if len(view) < HEADER.size:
+        raise MalformedPacketError(f"natnet packet of {len(view)} bytes has no header")
+    message, size = HEADER.unpack_from(view, 0)
+    payload = view[HEADER.size :]
+    if size != len(payload):
+        raise MalformedPacketError(
+            f"natnet packet (message {message}) says {size} payload bytes, carries {len(payload)}"
+        )
+    if message == NAT_FRAMEOFDATA:
+        return message, _parse_frame(payload)
+    if message in (NAT_CONNECT, NAT_SERVERINFO):
+        return message, parse_sender(payload)
+    return message, bytes(payload)
+
+
+def packet(message: int, payload: bytes) -> bytes:
+    """Header + payload."""
+    if len(payload) > MAX_PACKET - HEADER.size:
+        raise ValidationError(
+            f"natnet payload of {len(payload)} bytes exceeds a UDP datagram",
+            parameter="natnet.payload",
+            value=len(payload),
+        )
+    return HEADER.pack(message, len(payload)) + payload
+
+
+# --- frames from markers -----------------------------------------------------------------------
+
+
+def mocap_to_arm(points: np.ndarray) -> np.ndarray:
+    """Motive's Y-up coordinates ``(..., 3)`` -> the arm's plane ``(..., 2)``.
+
+    The arm moves on a level plane (3.6.9): its x is Motive's x, its y is Motive's -z, so the
+    arm's right-handed frame has its normal along Motive's +y (up).
+    """
+    points = np.asarray(points, float)
+    return np.stack([points[..., 0], -points[..., 2]], axis=-1)
+
+
+def arm_to_mocap(xy: np.ndarray, height: np.ndarray | float) -> np.ndarray:
+    """Inverse of :func:`mocap_to_arm` with the height above the plane."""
+    xy = np.asarray(xy, float)
+    h = np.broadcast_to(np.asarray(height, float), xy.shape[:-1])
+    return np.stack([xy[..., 0], h, -xy[..., 1]], axis=-1)
+
+
+@dataclass(frozen=True)
+class ArmMarkers:
+    """Where the marker groups sit and what the arm is.
+
+    ``plate`` holds the four markers of one group in the segment-end frame: along the tangent,
+    along the normal (both in the arm's plane) and height above it [m]. The default is an
+    asymmetric cross on a 24 mm plate, so the fit has no mirror ambiguity (illustrative: the
+    thesis gives no plate geometry). ``names`` are the marker-set names, base first.
+    """
+
+    lengths: tuple[float, ...]
+    plate: tuple[tuple[float, float, float], ...] = (
+        (0.012, 0.0, 0.01),
+        (-0.012, 0.0, 0.01),
+        (0.0, 0.008, 0.01),
+        (0.004, -0.010, 0.01),
+    )
+    names: tuple[str, ...] = ()
+    residual_tol_m: float = RESIDUAL_TOL_M
+    length_tol: float = LENGTH_TOL
+    hold_timeout_s: float = HOLD_TIMEOUT_S
+
+    def __post_init__(self) -> None:
+        if len(self.lengths) == 0 or not all(math.isfinite(x) and x > 0 for x in self.lengths):
+            raise ValidationError(
+                f"mocap.lengths = {self.lengths}: need one positive length (m) per segment",
+                parameter="mocap.lengths",
+                value=self.lengths,
+            )
+        plate = np.asarray(self.plate, float)
+        if plate.ndim != 2 or plate.shape[1] != 3 or len(plate) < MIN_MARKERS:
+            raise ValidationError(
+                f"mocap.plate: need at least {MIN_MARKERS} markers as [t, n, h] (m)",
+                parameter="mocap.plate",
+                value=self.plate,
+            )
+        if not self.names:
+            object.__setattr__(self, "names", tuple(f"S{i}" for i in range(len(self.lengths) + 1)))
+        if len(self.names) != len(self.lengths) + 1 or len(set(self.names)) != len(self.names):
+            raise ValidationError(
+                f"mocap.names = {self.names}: need {len(self.lengths) + 1} distinct marker-set "
+                "names, one per segment end (base first)",
+                parameter="mocap.names",
+                value=self.names,
+            )
+        for name in ("residual_tol_m", "length_tol", "hold_timeout_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValidationError(
+                    f"mocap.{name} = {v}: must be positive", parameter=f"mocap.{name}", value=v
+                )
+
+    @property
+    def n(self) -> int:
+        return len(self.lengths)
+
+    def markers_at(self, poses) -> dict[str, np.ndarray]:
+        """Motive coordinates of every group for segment-end poses ``(n+1, 3)`` (emulators)."""
+        poses = np.asarray(poses, float)
+        plate = np.asarray(self.plate, float)
+        out = {}
+        for name, (x, y, th) in zip(self.names, poses, strict=True):
+            c, s = math.cos(th), math.sin(th)
+            xy = np.column_stack(
+                [x + c * plate[:, 0] - s * plate[:, 1], y + s * plate[:, 0] + c * plate[:, 1]]
+            )
+            out[name] = arm_to_mocap(xy, plate[:, 2])
+        return out
+
+
+def fit_plates(
+    measured: np.ndarray, plate: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """2D Kabsch fits of a plate to ``g`` measured groups at once.
+
+    ``measured`` is ``(g, k, 3)`` Motive coordinates in plate order (``plate`` is ``(k, 3)``);
+    markers at the origin or non-finite are occluded and get zero weight. Returns the poses
+    ``(g, 3)`` ``[x, y, theta]`` of the plate origins in the arm's plane, the RMS residuals
+    ``(g,)`` [m] and the visible marker counts ``(g,)``; groups with fewer than two visible
+    markers get NaN poses.
+    """
+    measured = np.asarray(measured, float)
+    plate = np.asarray(plate, float)
+    seen = np.all(np.isfinite(measured), axis=2) & np.any(measured != 0.0, axis=2)
+    w = seen.astype(float)
+    counts = w.sum(axis=1)
+    safe_n = np.maximum(counts, 1.0)[:, None]
+    p = plate[None, :, :2]
+    q = mocap_to_arm(np.where(seen[..., None], measured, 0.0))
+    pc = (w[..., None] * p).sum(axis=1) / safe_n
+    qc = (w[..., None] * q).sum(axis=1) / safe_n
+    dp, dq = p - pc[:, None, :], q - qc[:, None, :]
+    h = np.einsum("gk,gki,gkj->gij", w, dp, dq)
+    theta = np.arctan2(h[:, 0, 1] - h[:, 1, 0], h[:, 0, 0] + h[:, 1, 1])
+    c, s = np.cos(theta), np.sin(theta)
+    rot = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)  # (g, 2, 2)
+    origin = qc - np.einsum("gij,gj->gi", rot, pc)
+    fitted = np.einsum("gij,gkj->gki", rot, np.broadcast_to(p, q.shape)) + origin[:, None, :]
+    resid = np.sqrt((w * np.sum((q - fitted) ** 2, axis=2)).sum(axis=1) / safe_n[:, 0])
+    poses = np.column_stack([origin, theta])
+    poses[counts < 2] = np.nan
+    return poses, resid, counts.astype(int)
+
+
+def fit_plate(measured: np.ndarray, plate: np.ndarray) -> tuple[np.ndarray, float]:
+    """One group: ``([x, y, theta], rms residual)``; ``ValueError`` with fewer than
+    ``MIN_MARKERS`` visible markers (see :func:`fit_plates`)."""
+    measured = np.asarray(measured, float)
+    plate = np.asarray(plate, float)
+    if measured.shape != plate.shape:
+        raise ValueError(f"{len(measured)} markers for a plate of {len(plate)}")
+    poses, resid, counts = fit_plates(measured[None], plate)
+    if counts[0] < MIN_MARKERS:
+        raise ValueError(f"{counts[0]} of {len(plate)} markers visible")
+    return poses[0], float(resid[0])
+
+
+@dataclass(frozen=True, eq=False)
+class Estimate:
+    """The configuration the controller uses: degrees of curvature ``q`` [rad], curvatures
+    ``kappa`` [1/m], lengths [m] and poses ``(n+1, 3)``; ``fresh`` when made from this frame,
+    ``held`` when it repeats the last good one, ``age_s`` since that one was measured and
+    ``timed_out`` once the hold outlasted ``hold_timeout_s``; ``problem`` says why."""
+
+    q: np.ndarray
+    kappa: np.ndarray
+    lengths: np.ndarray
+    poses: np.ndarray
+    fresh: bool
+    held: bool
+    age_s: float
+    timed_out: bool
+    frame_number: int
+    problem: str = ""
+
+
+class ConfigurationEstimator:
+    """Frames of data -> ``Estimate`` (module docstring), holding the last good one.
+
+    Before the first good frame the estimate is the straight arm, flagged held. Counters:
+    ``good``, ``held`` and ``timeouts`` (transitions into the timed-out state).
+    """
+
+    def __init__(self, markers: ArmMarkers, *, now: float) -> None:
+        self.markers = markers
+        n = markers.n
+        lengths = np.asarray(markers.lengths, float)
+        self._last = Estimate(
+            np.zeros(n), np.zeros(n), lengths, np.zeros((n + 1, 3)), False, True, 0.0, False, -1
+        )
+        self._good_t = float(now)
+        self._plate = np.asarray(markers.plate, float)
+        self.good = self.held = self.timeouts = 0
+
+    @property
+    def last(self) -> Estimate:
+        return self._last
+
+    def _measure(self, frame: FrameOfData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        mk = self.markers
+        groups = []
+        for name in mk.names:
+            group = frame.marker_sets.get(name)
+            if group is None:
+                raise ValueError(f"marker set {name!r} missing")
+            if group.shape != self._plate.shape:
+                raise ValueError(f"marker set {name!r} has {len(group)} markers")
+            groups.append(group)
+        poses, resid, counts = fit_plates(np.stack(groups), self._plate)
+        if np.any(counts < MIN_MARKERS):
+            i = int(np.argmax(counts < MIN_MARKERS))
+            raise ValueError(
+                f"marker set {mk.names[i]!r}: {counts[i]} of {len(self._plate)} markers visible"
+            )
+        if np.any(resid > mk.residual_tol_m):
+            i = int(np.argmax(resid))
+            raise ValueError(f"marker set {mk.names[i]!r}: fit residual {resid[i] * 1e3:.1f} mm")
+        try:
+            q, lengths = configuration_from_frames(poses)
+        except FabkitError as exc:
+            raise ValueError(f"Algorithm 5.1: {exc}") from None
+        nominal = np.asarray(mk.lengths, float)
+        bad = np.abs(lengths - nominal) > mk.length_tol * nominal
+        if np.any(bad):
+            i = int(np.argmax(bad))
+            raise ValueError(
+                f"segment {i} measures {lengths[i] * 1e3:.1f} mm, nominal {nominal[i] * 1e3:.1f}"
+            )
+        return q, lengths, poses
+
+    def update(self, frame: FrameOfData | None, now: float) -> Estimate:
+        """The estimate at ``now`` from ``frame`` (``None``: no frame arrived this period)."""
+        problem = "no frame"
+        if frame is not None:
+            try:
+                q, lengths, poses = self._measure(frame)
+            except ValueError as exc:
+                problem = str(exc)
+            else:
+                self.good += 1
+                self._good_t = float(now)
+                self._last = Estimate(
+                    q, q / lengths, lengths, poses, True, False, 0.0, False, frame.number
+                )
+                return self._last
+        return self._hold(now, problem)
+
+    def _hold(self, now: float, problem: str) -> Estimate:
+        self.held += 1
+        age = max(float(now) - self._good_t, 0.0)
+        timed_out = age > self.markers.hold_timeout_s
+        if timed_out and not self._last.timed_out:
+            self.timeouts += 1
+            log.warning("mocap: no good frame for %.3f s (%s)", age, problem)
+        last = self._last
+        self._last = Estimate(
+            last.q,
+            last.kappa,
+            last.lengths,
+            last.poses,
+            False,
+            True,
+            age,
+            timed_out,
+            last.frame_number,
+            problem,
+        )
+        return self._last
+
+
+# --- the UDP client ----------------------------------------------------------------------------
+
+
+@dataclass
+class ClientStats:
+    """Counters of one client: packets, frames, malformed packets, frames lost (gaps in the
+    frame numbers), stale or repeated frames, other messages."""
+
+    packets: int = 0
+    frames: int = 0
+    malformed: int = 0
+    lost: int = 0
+    out_of_order: int = 0
+    other: int = 0
+
+
+@dataclass
+class NatNetClient:
+    """Receives NatNet 3.x frames of data over UDP.
+
+    ``multicast=None`` is unicast: ``connect()`` sends NAT_CONNECT from the command socket to
+    ``server`` and the frames come back to it. With a multicast group the data socket binds
+    ``data_port`` and joins the group on ``interface``. ``connect()`` checks the server's NatNet
+    version (raising ``UnsupportedVersionError``); ``receive(timeout)`` returns the newest
+    frame that arrived (older ones waiting in the socket are counted as superseded, not lost).
+    """
+
+    server: tuple[str, int] = ("127.0.0.1", DEFAULT_COMMAND_PORT)
+    multicast: str | None = None
+    data_port: int = DEFAULT_DATA_PORT
+    interface: str = "127.0.0.1"
+    version: tuple[int, int] = SUPPORTED_VERSION
+    stats: ClientStats = field(default_factory=ClientStats)
+
+    def __post_init__(self) -> None:
+        if tuple(self.version[:1]) != SUPPORTED_VERSION[:1]:
+            raise ValidationError(
+                f"mocap.natnet_version = {'.'.join(map(str, self.version))}: only NatNet "
+                f"{SUPPORTED_VERSION[0]}.x is supported",
+                parameter="mocap.natnet_version",
+                value=self.version,
+            )
+        self.server_info: ServerInfo | None = None
+        self._last_number: int | None = None
+        self.superseded = 0
+        self._command = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._command.bind((self.interface, 0))
+        self._command.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+        if self.multicast is None:
+            self._data = self._command
+        else:
+            self._data = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            self._data.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            self._data.bind(("", self.data_port))
+            group = socket.inet_aton(self.multicast) + socket.inet_aton(self.interface)
+            try:
+                self._data.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, group)
+            except OSError as exc:
+                self.close()
+                raise HardwareError(
+                    f"cannot join multicast group {self.multicast} on {self.interface}: {exc}"
+                ) from exc
+
+    @property
+    def address(self) -> tuple[str, int]:
+        """Where unicast frames must be sent (the command socket)."""
+        return self._command.getsockname()
+
+    @property
+    def data_address(self) -> tuple[str, int]:
+        """Where the data socket is bound (its port is what a multicast server sends to)."""
+        return self._data.getsockname()
+
+    def fileno(self) -> int:
+        return self._data.fileno()
+
+    def connect(self, timeout: float = 1.0, name: str = "fabkit") -> ServerInfo:
+        """NAT_CONNECT -> NAT_SERVERINFO; refuses a server of another NatNet major version."""
+        self._command.sendto(packet(NAT_CONNECT, encode_sender(name)), self.server)
+        ready, _, _ = select.select([self._command], [], [], timeout)
+        while ready:
+            data, _ = self._command.recvfrom(MAX_PACKET)
+            try:
+                message, content = parse_packet(data)
+            except MalformedPacketError:
+                self.stats.malformed += 1
+                message, content = -1, None
+            if message == NAT_SERVERINFO and isinstance(content, ServerInfo):
+                major = content.natnet_version[0]
+                if major != SUPPORTED_VERSION[0]:
+                    raise UnsupportedVersionError(
+                        f"natnet server {content.name!r} speaks NatNet "
+                        f"{'.'.join(map(str, content.natnet_version))}; this client parses "
+                        f"{SUPPORTED_VERSION[0]}.x only",
+                        hint="set Motive's streaming bitstream version to 3.x",
+                    )
+                self.server_info = content
+                return content
+            ready, _, _ = select.select([self._command], [], [], timeout)
+        raise HardwareError(
+            f"no NatNet server answered at {self.server[0]}:{self.server[1]} within {timeout:g} s",
+            hint="check Motive's streaming settings (command port, interface)",
+        )
+
+    def _accept(self, data: bytes) -> FrameOfData | None:
+        self.stats.packets += 1
+        try:
+            message, content = parse_packet(data)
+        except MalformedPacketError as exc:
+            self.stats.malformed += 1
+            log.debug("mocap: %s", exc)
+            return None
+        if message != NAT_FRAMEOFDATA or not isinstance(content, FrameOfData):
+            self.stats.other += 1
+            return None
+        last = self._last_number
+        if last is not None and content.number <= last:
+            self.stats.out_of_order += 1
+            return None
+        if last is not None:
+            self.stats.lost += content.number - last - 1
+        self._last_number = content.number
+        self.stats.frames += 1
+        return content
+
+    def receive(self, timeout: float) -> FrameOfData | None:
+        """Wait up to ``timeout`` s for frames; the newest valid one, or ``None``."""
+        newest = None
+        deadline = time.monotonic() + max(timeout, 0.0)
+        while True:
+            wait = 0.0 if newest is not None else max(deadline - time.monotonic(), 0.0)
+            ready, _, _ = select.select([self._data], [], [], wait)
+            if not ready:
+                return newest
+            try:
+                data = self._data.recv(MAX_PACKET)
+            except OSError as exc:
+                raise HardwareError(f"motion-capture socket failed: {exc}") from exc
+            frame = self._accept(data)
+            if frame is not None:
+                if newest is not None:
+                    self.superseded += 1
+                newest = frame
+
+    def close(self) -> None:
+        for sock in {id(self._command): self._command, id(self._data): self._data}.values():
+            sock.close()
+
+    def __enter__(self) -> NatNetClient:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -1,0 +1,109 @@
+"""hw.toml loading and validation."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from fabkit.control.hw.config import EMULATED, RigConfig, load_config, loads_config
+from fabkit.errors import ValidationError
+
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "hw.toml"
+
+
+def channels(n=1, **extra) -> str:
+    out = []
+    for s in range(n):
+        for k, side in enumerate(("agonist", "antagonist")):
+            fields = {"name": f"c{s}{k}", "device": 11 + 2 * s + k, "segment": s, "side": side}
+            fields.update(extra if (s, k) == (0, 0) else {})
+            body = "\n".join(
+                f"{key} = {value!r}".replace("'", '"') for key, value in fields.items()
+            )
+            out.append(f"[[channels]]\n{body}\n")
+    return "\n".join(out)
+
+
+def rig(body: str = "", n: int = 1) -> str:
+    return f'[arm]\nsegments = {n}\n[ports.jrk]\npath = "emulated"\n{body}'
+
+
+def test_the_example_rig_loads():
+    cfg = load_config(EXAMPLE)
+    assert cfg.name == "six-segment arm" and cfg.rate_hz == 50.0
+    assert [p.name for p in cfg.ports] == ["left", "right"] and cfg.emulated
+    assert len(cfg.channels) == 12
+    assert {c.device for c in cfg.channels} == set(range(11, 23))
+    assert {(c.segment, c.side) for c in cfg.channels} == {
+        (s, side) for s in range(6) for side in ("agonist", "antagonist")
+    }
+    assert cfg.mocap.multicast == "239.255.42.99" and cfg.mocap.natnet_version == (3, 0)
+    assert len(cfg.mocap.marker_sets) == 7
+    assert all(c.lo < c.safe < c.hi for c in cfg.channels)
+
+
+def test_defaults_make_a_built_in_emulated_rig():
+    cfg = loads_config("")
+    assert cfg == RigConfig(name="rig", source="<string>")
+    assert cfg.ports[0].path == EMULATED and cfg.emulated and cfg.channels == ()
+
+
+def test_a_full_channel_map_loads():
+    cfg = loads_config(rig(channels(2), n=2))
+    assert [c.name for c in cfg.channels] == ["c00", "c01", "c10", "c11"]
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("[rig]\nrate_hz = -5\n", r"rig\.rate_hz = -5: must be > 0"),
+        ("[rig]\nrat_hz = 50\n", r"rig\.rat_hz.*unknown key.*did you mean 'rate_hz'"),
+        ("[safety]\nstall_action = 'deflat'\n", r"stall_action.*hold, deflate.*'deflate'"),
+        ("[mocap]\nnatnet_version = '4.1'\n", r"natnet_version = '4\.1'.*only NatNet 3\.x"),
+        ("[ports.jrk]\nbaudrate = 9600\n", r"ports\.jrk\.path.*required"),
+        ("[control]\nstatic_gain_rad_per_m = [1.0, 2.0]\n", r"one per segment"),
+        ("[mocap]\nmarker_sets = ['a']\n", r"needs 7 names"),
+        ("[link]\nenabled = 'yes'\n", r"link\.enabled = 'yes': must be true or false"),
+        ("nonsense = [", r"not valid TOML"),
+        ("[surprise]\n", r"hw\.surprise.*unknown key"),
+    ],
+)
+def test_bad_values_name_the_key_the_value_and_the_rule(text, match):
+    with pytest.raises(ValidationError, match=match):
+        loads_config(text)
+
+
+@pytest.mark.parametrize(
+    ("body", "match"),
+    [
+        (channels(side="agonistt"), r"side = 'agonistt'.*did you mean 'agonist'"),
+        (channels(device=200), r"device = 200: must be <= 127"),
+        (channels(port="jkr"), r"port = 'jkr'.*did you mean 'jrk'"),
+        (channels(target_at_max=0), r"target_at_max = 0: must differ"),
+        (channels(lo=700, hi=600), r"hi = 600.0: must be above lo"),
+        (channels(safe=50.0, lo=100.0), r"safe = 50.0: must lie in lo\.\.hi"),
+        (channels(device=12), r"duplicate port and device"),
+        (channels(segment=3), r"segment = 3: must be <= 0"),
+        (channels(colour="red"), r"colour.*unknown key"),
+        (channels().split("[[channels]]")[1].join(["[[channels]]", ""]), r"is not mapped"),
+    ],
+)
+def test_channel_map_errors(body, match):
+    with pytest.raises(ValidationError, match=match):
+        loads_config(rig(body))
+
+
+def test_compact_protocol_allows_one_device_per_line():
+    text = rig(channels()).replace('path = "emulated"', 'path = "emulated"\nprotocol = "compact"')
+    with pytest.raises(ValidationError, match="one device per line"):
+        loads_config(text)
+
+
+def test_unreadable_files_are_validation_errors(tmp_path):
+    with pytest.raises(ValidationError, match="cannot read rig config"):
+        load_config(tmp_path / "missing.toml")
+    bad = tmp_path / "hw.toml"
+    bad.write_text("[rig]\nrate_hz = 'fast'\n")
+    with pytest.raises(ValidationError, match=r"hw\.toml: rig\.rate_hz = 'fast'"):
+        load_config(bad)

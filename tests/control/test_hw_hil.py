@@ -1,0 +1,145 @@
+"""Hardware in the loop on the emulated rig (real ptys, loopback UDP): nominal and faults.
+
+Runs are short (1-2 s of wall clock each); assertions are on counts and invariants with
+generous bounds, never on exact timings.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from fabkit.control.hw.config import LinkConfig, MocapConfig, RigConfig
+from fabkit.control.hw.hil import (
+    HilAborted,
+    HilFaults,
+    arm_setup,
+    calibrate,
+    default_channels,
+    default_limits,
+    probe,
+    run_hil,
+)
+from fabkit.errors import HardwareError, ValidationError
+
+RIG = RigConfig(name="test")
+
+
+def check_safety(report):
+    """Nothing outside the limits ever reached the serial line."""
+    assert report["limits_exceeded"] == 0
+    assert report["serial_writes"] > 0
+
+
+def test_nominal_run_tracks_and_reports():
+    r = run_hil(RIG, duration_s=2.0)
+    check_safety(r)
+    assert 40 < r["loop_rate_hz"] < 60  # 50 Hz frames drive the loop
+    assert r["fresh_updates"] >= 0.9 * r["updates"]
+    assert r["dropped_packets"] == 0 and r["limit_violations"] == 0
+    assert r["latency_ms"]["samples"] >= 0.9 * r["fresh_updates"]
+    assert 0 < r["latency_ms"]["median"] < 20  # generous; the benchmark measures it
+    assert r["safe_state_events"] == [] and r["safety"]["final_state"] == "ok"
+    assert r["tracking"]["estimate_error_rad"] < 1e-3  # mocap sees what the plant does
+    assert r["link"]["accepted"] == r["link"]["sent"]
+    assert r["tracking"]["l2_rad"] < 0.26  # below the reference amplitude pi/12: it follows
+
+
+def test_thirty_percent_mocap_loss_keeps_the_loop_going_on_held_estimates():
+    r = run_hil(RIG, duration_s=2.0, faults=HilFaults(mocap_loss=0.3), seed=3)
+    check_safety(r)
+    lost = r["mocap"]["emulator_dropped"]
+    assert lost > 0 and r["held_updates"] > 0
+    assert r["mocap"]["lost"] <= lost and r["dropped_packets"] >= r["mocap"]["lost"]
+    assert 40 < r["loop_rate_hz"] < 60  # held updates fill the gaps
+    assert r["safety"]["final_state"] == "ok"  # no gap outlasted the hold timeout (seed 3)
+    assert r["fresh_updates"] > r["held_updates"]  # it recovers after every loss
+
+
+def test_a_vanishing_serial_port_latches_the_safe_state_and_says_so():
+    with pytest.raises(HilAborted, match=r"vanished.*safe state 'hold' latched") as info:
+        run_hil(RIG, duration_s=3.0, faults=HilFaults(vanish_at_s=0.5))
+    report = info.value.report
+    assert isinstance(info.value, HardwareError)
+    assert report["safety"]["final_state"] == "hold"
+    assert report["safe_state_events"][0]["state"] == "hold"
+    assert "vanished" in report["fault"]
+    assert report["duration_s"] < 2.5  # stopped, did not run on
+
+
+def test_an_adversarial_controller_never_gets_past_the_limits():
+    r = run_hil(RIG, duration_s=1.0, faults=HilFaults(adversarial=True), seed=5)
+    check_safety(r)
+    assert r["limit_violations"] > 0
+    s = r["safety"]
+    assert s["nonfinite"] > 0 and s["clipped"] > 0 and s["rate_limited"] > 0
+
+
+def test_malformed_mocap_packets_are_counted_and_ignored():
+    r = run_hil(RIG, duration_s=1.0, faults=HilFaults(malformed_every=2))
+    check_safety(r)
+    assert r["mocap"]["malformed"] > 10
+    assert r["safety"]["final_state"] == "ok" and r["fresh_updates"] > 40
+
+
+def test_a_backward_clock_jump_is_absorbed():
+    r = run_hil(RIG, duration_s=1.5, faults=HilFaults(clock_jumps=((0.5, -5.0),)))
+    check_safety(r)
+    assert r["clock_jumps"] >= 1
+    assert r["safety"]["final_state"] == "ok"
+
+
+def test_a_forward_clock_jump_looks_like_a_stall_and_holds():
+    r = run_hil(RIG, duration_s=1.5, faults=HilFaults(clock_jumps=((0.5, 5.0),)))
+    check_safety(r)
+    assert r["safety"]["final_state"] == "hold"
+    assert "stalled" in r["safe_state_events"][0]["reason"]
+
+
+def test_multicast_mocap_without_the_link():
+    cfg = dataclasses.replace(
+        RIG, mocap=MocapConfig(multicast="239.255.42.99"), link=LinkConfig(enabled=False)
+    )
+    r = run_hil(cfg, duration_s=1.0)
+    check_safety(r)
+    assert r["link"] is None and r["fresh_updates"] > 40
+
+
+def test_bad_arguments():
+    with pytest.raises(ValidationError, match="controller"):
+        run_hil(RIG, duration_s=1.0, controller="impedance")
+    with pytest.raises(ValidationError, match="duration"):
+        run_hil(RIG, duration_s=0.0)
+    with pytest.raises(ValidationError, match=r"loss"):
+        run_hil(RIG, duration_s=1.0, faults=HilFaults(mocap_loss=1.5))
+
+
+def test_default_channels_and_limits_come_from_the_model():
+    setup = arm_setup(RIG)
+    lo, hi = default_limits(RIG, setup)
+    assert 0 <= lo < 500 < hi <= 1000 and lo + hi == pytest.approx(1000, abs=0.2)
+    chans = default_channels(RIG, setup)
+    assert len(chans) == 12 and len({c.device for c in chans}) == 12
+    assert setup.static_gain > 0 and 0 < setup.safe_excursion_m < setup.stroke_m / 2
+
+
+def test_probe_reads_every_channel_and_a_frame():
+    result = probe(RIG)
+    assert len(result["channels"]) == 12
+    assert all(ch["feedback"] == 2048 for ch in result["channels"])  # at the pre-load
+    assert all(ch["error_flags"] & 1 for ch in result["channels"])  # awaiting command
+    assert result["mocap"]["estimate_ok"]
+    np.testing.assert_allclose(result["mocap"]["q_rad"], 0.0, atol=1e-6)
+
+
+def test_calibrate_recovers_the_model_gain():
+    result = calibrate(RIG, levels=3, settle_s=1.0)
+    gains = np.array(result["static_gain_rad_per_m"])
+    assert np.all(gains > 0)
+    # the emulated arm is the model: the fitted slope matches the model's local gain within
+    # its nonlinearity over the stepped range
+    np.testing.assert_allclose(gains, result["model_gain_rad_per_m"], rtol=0.2)
+    assert min(result["r_squared"]) > 0.95
+    assert max(result["tracking_error_ticks"].values()) < 5.0
