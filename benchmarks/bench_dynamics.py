@@ -7,11 +7,16 @@ B, C, G, J of the six-segment arm of thesis 7.2.1.1 (0.175 m, 0.13 kg per segmen
 fabkit's projected model (eq. 6.10) versus roboticstoolbox's ``inertia``, ``coriolis``,
 ``gravload`` and ``jacob0`` on the same 24-joint RPPR DH chain (Table 6.1) at ``xi = m(q)``
 (projected by J_m as well, included in rtb's time). The results are checked equal. Issue 6's
-target: at least 20x faster than roboticstoolbox-python.
+targets: at least 20x faster than roboticstoolbox-python; one Cartesian impedance control step
+(6.35) under 100 us (the thesis' MATLAB loop: 16.9-19.9 ms); ``fabkit reproduce fig7-6`` (20
+frequencies x 120 s, both controllers) under 2 minutes on 2 cores (``--workers 2``, run as a
+subprocess; ``--no-fig`` skips it).
 """
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -26,6 +31,8 @@ from fabkit.control.dynamics import (
 
 N, L, MASS = 6, 0.175, 0.13
 TARGET_RATIO = 20.0
+TARGET_CONTROL_STEP_S = 100e-6
+TARGET_FIG7_6_S = 120.0
 
 
 def best_of(fn, repeat: int = 5, min_time: float = 0.2) -> float:
@@ -114,10 +121,51 @@ def main() -> None:
             f"{name:<6}{t_ours * 1e6:>10.1f} us{t_peer * 1e6:>12.1f} us{t_peer / t_ours:>9.1f}x"
             f"   {equal}{flag}"
         )
+    t_all = best_of(lambda: model.terms(q, dq))
+    if peer is not None:
+        t_rtb = sum(best_of(peer[k], repeat=3) for k in "BCGJ")
+        print(
+            f"{'all':<6}{t_all * 1e6:>10.1f} us{t_rtb * 1e6:>12.1f} us{t_rtb / t_all:>9.1f}x"
+            "   (terms(): B, C, G, J and dJ/dt from one pass, vs the sum of rtb's four)"
+        )
     print(f"pinocchio: {pin_note}")
     tau = np.zeros(N)
     fd = best_of(lambda: model.forward_dynamics(q, dq, tau, [0.1, 0.0]))
-    print(f"forward_dynamics (eq. 6.18, CRBA + one RNEA + solve): {fd * 1e6:.1f} us")
+    print(f"forward_dynamics (eq. 6.18): {fd * 1e6:.1f} us")
+    print(f"{'case':<46}{'ours':>12}{'target':>12}")
+    step = control_step_time(model)
+    missed = "" if step < TARGET_CONTROL_STEP_S else "  MISSED"
+    print(
+        f"{'Cartesian impedance step (6.35-6.38 + 6.6)':<46}{step * 1e6:>9.1f} us"
+        f"{TARGET_CONTROL_STEP_S * 1e6:>9.0f} us{missed}"
+    )
+    if "--no-fig" not in sys.argv:
+        wall = fig7_6_wall_time()
+        print(
+            f"{'fabkit reproduce fig7-6 --workers 2 (full)':<46}{wall:>10.1f} s"
+            f"{TARGET_FIG7_6_S:>10.0f} s{'' if wall < TARGET_FIG7_6_S else '  MISSED'}"
+        )
+
+
+def control_step_time(model: AugmentedModel) -> float:
+    """One (6.35) step in contact (integral action on) at a bent configuration."""
+    from fabkit.control.model_control import CartesianImpedanceController, ContactInfo
+
+    ctrl = CartesianImpedanceController(model, 3.0, 3.0, 3.0)
+    q, dq = np.full(N, 0.1), np.full(N, 0.2)
+    contact = ContactInfo.from_normal([-1.0, 0.0])
+    return best_of(lambda: ctrl(q, dq, [0.4, -0.5], 0.01, contact))
+
+
+def fig7_6_wall_time() -> float:
+    """Wall time [s] of the full ``fabkit reproduce fig7-6 --workers 2`` in a subprocess."""
+    start = time.perf_counter()
+    subprocess.run(
+        [sys.executable, "-m", "fabkit.cli.main", "reproduce", "fig7-6", "--workers", "2"],
+        check=True,
+        stdout=subprocess.DEVNULL,
+    )
+    return time.perf_counter() - start
 
 
 if __name__ == "__main__":

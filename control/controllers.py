@@ -34,17 +34,47 @@ from typing import Protocol
 import numpy as np
 
 from fabkit.analysis.characterize import ACTUATOR_STROKE_M
+
+# the model-based controllers of chapter 6 and the benchmark of 7.2.1.3 live in model_control;
+# re-exported so that every controller can be imported from here (model_control imports nothing
+# from this module, so there is no cycle)
+from fabkit.control.model_control import (
+    ActuationMap,
+    CartesianImpedanceController,
+    CurvatureController,
+    Fopdt,
+    KinematicInversion,
+    SimcPid,
+    cartesian_coriolis,
+    cartesian_inertia,
+    dynamically_consistent_pinv,
+    fit_fopdt,
+    identify_fopdt,
+    simc_gains,
+)
 from fabkit.errors import ValidationError
 from fabkit.params import Params, param
 
 __all__ = [
     "TICKS_FULL_SCALE",
+    "ActuationMap",
+    "CartesianImpedanceController",
     "ClosedLoopResult",
     "ConfigurationController",
     "ConfigurationControllerParams",
+    "CurvatureController",
+    "Fopdt",
+    "KinematicInversion",
+    "SimcPid",
+    "cartesian_coriolis",
+    "cartesian_inertia",
+    "dynamically_consistent_pinv",
+    "fit_fopdt",
     "from_ticks",
+    "identify_fopdt",
     "lambda_tuning",
     "run_closed_loop",
+    "simc_gains",
     "to_ticks",
 ]
 

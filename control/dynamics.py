@@ -11,6 +11,18 @@ projected by eq. 6.10. The complete model is eq. 6.18::
 
     B(q) ddq + (C(q, dq) + D) dq + G(q) + K q = tau + J(q)^T f_ext
 
+Fast path. ``B``, ``C``, ``G``, ``J`` (and ``dJ/dt``) evaluate eq. 6.10 with the projection
+fused in: the projected twist ``sum_a J_m,ja S_ja`` of segment ``j``'s four joints, evaluated at
+each point mass, is column ``j`` of that mass's position Jacobian ``Jp_k``, so for the point
+masses of Table 6.1 the CRBA's composite sums become ``B = sum_k m_k Jp_k^T Jp_k``, the
+Christoffel-consistent Coriolis matrix ``C = sum_k m_k Jp_k^T dJp_k/dt`` (for point masses
+``C_ij = Jp_i . dJp_j/dt`` is exactly ``sum_k Gamma_ijk dq_k``) and ``G = -sum_k m_k Jp_k^T g``.
+Planar points are complex numbers, so each is a handful of ``(n,)`` / ``(n, n)`` array
+operations for any ``n`` (no per-n code generation). The 24-joint route (:meth:`_chain` with
+:mod:`rigid`'s planar CRBA, Coriolis and RNEA, and :meth:`spatial_chain` with the 6-D
+algorithms on Table 6.1's DH product) is kept as :meth:`chain_terms` and :meth:`bias_rnea`
+(one RNEA pass), the plain reference the tests hold the fast path to.
+
 Frames: the world plane is the one of :func:`fabkit.control.pcc.forward_kinematics` (x, y) with
 the arm leaving the origin at ``base_angle`` (0: along +x); the DH chain's base frame is that
 plane rotated by ``base_angle + pi/2`` (Table 6.1's chain extends along its -y axis). Gravity is
@@ -20,9 +32,10 @@ arm along gravity as in the thesis' simulations (7.2.1.1). Units SI: m, kg, rad,
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
@@ -88,6 +101,13 @@ def map_jacobian_dot(q, dq, lengths) -> np.ndarray:
     return _block(np.column_stack([z, d2 * dq, d2 * dq, z]))
 
 
+def _planar(v: np.ndarray) -> np.ndarray:
+    """Complex ``(n,)`` planar vectors -> ``(2, n)`` rows ``[x; y]``."""
+    out = np.empty((2, v.shape[0]))
+    out[0], out[1] = v.real, v.imag
+    return out
+
+
 def _block(cols: np.ndarray) -> np.ndarray:
     n = cols.shape[0]
     out = np.zeros((n, JOINTS_PER_SEGMENT, n))
@@ -131,6 +151,19 @@ def _per_segment(value, n: int, name: str, positive: bool) -> np.ndarray:
             value=arr.tolist(),
         )
     return arr
+
+
+class ModelTerms(NamedTuple):
+    """The terms of (6.18) at one state: ``B`` ``(n, n)``, ``C`` ``(n, n)`` (or ``None``),
+    ``G`` ``(n,)``, the tip Jacobian ``J`` ``(2, n)``, its rate ``J_dot`` (or ``None``) and the
+    tip position ``tip`` ``(2,)`` [m] (eq. 6.1)."""
+
+    B: np.ndarray
+    C: np.ndarray | None
+    G: np.ndarray
+    J: np.ndarray
+    J_dot: np.ndarray | None
+    tip: np.ndarray
 
 
 @dataclass(frozen=True, eq=False)
@@ -179,6 +212,15 @@ class AugmentedModel:
         set_(self, "base_angle", float(base_angle))
         for arr in (self.lengths, self.masses, self.stiffness, self.damping, self.gravity):
             arr.flags.writeable = False
+        # constants of the fast path (module docstring), computed once per model
+        set_(self, "_half_len", self.lengths / 2.0)
+        set_(self, "_quarter_len", self.lengths / 4.0)
+        set_(self, "_mass_col", self.masses[:, None])
+        set_(self, "_g", complex(g[0], g[1]))
+        set_(self, "_base", complex(np.cos(base_angle), np.sin(base_angle)))
+        set_(self, "_eighth_len", self.lengths / 8.0)
+        set_(self, "_below", np.tri(n, n, -1))  # 1 where mass k lies beyond segment j (k > j)
+        set_(self, "_diag", np.arange(n) * (n + 1))  # flat indices of the diagonal
 
     @classmethod
     def from_impedance(
@@ -203,12 +245,63 @@ class AugmentedModel:
 
     def _q(self, q) -> np.ndarray:
         q = np.asarray(q, dtype=float)
-        if q.shape != (self.n,) or not np.all(np.isfinite(q)):
+        # the sum is finite iff every entry is (a list sum is the cheapest check for small n)
+        if q.shape != (self.n,) or not math.isfinite(sum(q.tolist())):
             raise ValidationError(
                 f"q has shape {q.shape}: expected ({self.n},) finite values",
                 parameter="q",
             )
         return q
+
+    def _kin(self, q: np.ndarray, second: bool = False):
+        """Complex-plane kinematics at ``q``: half chords ``d`` and ``d'``, ``d''`` (``None``
+        unless ``second``), chord directions ``e``, chord midpoints ``c`` (the masses), segment
+        ends, all ``(n,)``. ``e_j = e^{i base} z_j^-1 prod_{k<=j} z_k^2`` with ``z = e^{i q/2}``.
+        (Written for few, small arrays: every numpy call costs ~0.5 us here, so Python-level
+        ``min`` over a list and array methods replace the slower numpy functions.)"""
+        x = 0.5 * q
+        z = np.exp(1j * x)
+        if min(map(abs, x.tolist())) < _SERIES:
+            f0, f1, f2 = _sinc_derivatives(x)
+        else:
+            sn, cs = z.imag, z.real
+            f0 = sn / x
+            f1 = (cs - f0) / x  # (x cos x - sin x) / x^2
+            f2 = (2.0 * (f0 - cs) / (x * x) - f0) if second else None
+        e = (z * z).cumprod()
+        e *= self._base
+        e /= z
+        d = self._half_len * f0
+        chord = d * e  # half of each chord
+        ends = (2.0 * chord).cumsum()
+        d2 = self._eighth_len * f2 if second else None
+        return d, self._quarter_len * f1, d2, e, ends - chord, ends
+
+    def _jacobians(self, kin):
+        """Projected twists at the masses: ``A[k, j]`` = column ``j`` of mass ``k``'s position
+        Jacobian (complex, ``(n, n)``), and ``w_j = -i c_j + 2 d'_j e_j`` (the linear part of
+        segment ``j``'s projected twist at the origin), so any point ``p`` beyond segment ``j``
+        moves with ``i p + w_j`` per unit ``dq_j``; on its own mass segment ``j`` acts only
+        through joints 1-2 of Table 6.1: ``u_j = (i d_j / 2 + d'_j) e_j``."""
+        d, d1, _, e, c, _ = kin
+        ic = 1j * c
+        w = 2.0 * d1 * e - ic
+        a = ic[:, None] + w
+        a *= self._below
+        a.ravel()[self._diag] = (0.5j * d + d1) * e
+        return a, w
+
+    def _jacobians_dot(self, kin, a, w, dq):
+        """``dA/dt`` and ``dw/dt`` along ``dq`` (``kin`` with ``second=True``)."""
+        d, d1, d2, e, _, _ = kin
+        phi_dot = dq.cumsum() - 0.5 * dq  # rate of the chord angles
+        ic_dot = 1j * (a @ dq)  # i dc/dt
+        ie_dot = 1j * phi_dot * e  # de/dt
+        w_dot = 2.0 * (d2 * dq * e + d1 * ie_dot) - ic_dot
+        a_dot = ic_dot[:, None] + w_dot
+        a_dot *= self._below
+        a_dot.ravel()[self._diag] = (0.5j * d1 + d2) * dq * e + (0.5j * d + d1) * ie_dot
+        return a_dot, w_dot
 
     def _chain(self, q: np.ndarray):
         """Closed-form planar world data of the RPPR chains at ``q``: motion subspaces
@@ -269,46 +362,61 @@ class AugmentedModel:
 
     def B(self, q) -> np.ndarray:
         """Inertia matrix ``J_m^T B_xi J_m`` (eq. 6.10), ``(n, n)`` [kg m^2]."""
-        S, rows, _, _, jm, _ = self._chain(self._q(q))
-        bxi = rigid.planar_crba(S, rigid.composite_inertias(rows))
-        return self._project(bxi, jm, jm)
+        a, _ = self._jacobians(self._kin(self._q(q)))
+        return (a.conj().T @ (self._mass_col * a)).real
 
     def C(self, q, dq) -> np.ndarray:
-        """Coriolis matrix ``J_m^T B_xi dJ_m + J_m^T C_xi(m(q), J_m dq) J_m`` (eq. 6.10)."""
+        """Coriolis matrix ``J_m^T B_xi dJ_m + J_m^T C_xi(m(q), J_m dq) J_m`` (eq. 6.10), the
+        Christoffel-consistent one (Lemma 1), ``(n, n)`` [kg m^2/s]."""
         q, dq = self._q(q), self._q(dq)
-        S, rows, _, _, jm, d2 = self._chain(q)
-        jmd = np.zeros_like(jm)
-        jmd[:, 1] = jmd[:, 2] = d2 * dq
-        ic = rigid.composite_inertias(rows)
-        bxi = rigid.planar_crba(S, ic)
-        cxi = rigid.planar_coriolis(S, rows, (jm * dq[:, None]).ravel(), ic)
-        return self._project(bxi, jm, jmd) + self._project(cxi, jm, jm)
+        kin = self._kin(q, second=True)
+        a, w = self._jacobians(kin)
+        a_dot, _ = self._jacobians_dot(kin, a, w, dq)
+        return (a.conj().T @ (self._mass_col * a_dot)).real
 
     def G(self, q) -> np.ndarray:
         """Gravity torques ``J_m^T G_xi`` (eq. 6.10), ``(n,)`` [N m]."""
-        S, rows, _, _, jm, _ = self._chain(self._q(q))
-        gxi = rigid.planar_gravity(S, rigid.composite_inertias(rows), self.gravity)
-        return (gxi * jm.ravel()).reshape(self.n, -1).sum(axis=1)
+        a, _ = self._jacobians(self._kin(self._q(q)))
+        return -(self.masses @ a * self._g.conjugate()).real
 
     def J(self, q) -> np.ndarray:
         """Tip position Jacobian ``J_xi J_m`` (eq. 6.10), ``(2, n)`` [m/rad], world axes."""
-        S, _, _, tip, jm, _ = self._chain(self._q(q))
-        jxi = self._tip_jacobian_xi(S, tip)
-        return (jxi * jm.ravel()).reshape(2, self.n, -1).sum(axis=2)
+        _, d1, _, e, c, ends = self._kin(self._q(q))
+        return _planar(1j * (ends[-1] - c) + 2.0 * d1 * e)
+
+    def J_dot(self, q, dq) -> np.ndarray:
+        """``dJ/dt`` along ``dq``, ``(2, n)`` [m/(rad s)] (analytic, for eq. 6.37)."""
+        return self.terms(q, dq).J_dot
+
+    def terms(self, q, dq=None) -> ModelTerms:
+        """``B``, ``C``, ``G``, ``J`` and ``dJ/dt`` at ``(q, dq)`` from one kinematic pass
+        (``C`` and ``J_dot`` are ``None`` without ``dq``); what a control step needs."""
+        q = self._q(q)
+        second = dq is not None
+        kin = self._kin(q, second=second)
+        a, w = self._jacobians(kin)
+        ah = a.conj().T
+        b = (ah @ (self._mass_col * a)).real
+        g = -(self.masses @ a * self._g.conjugate()).real
+        tip = kin[5][-1]
+        jc = 1j * tip + w
+        jac = _planar(jc)
+        xy = np.array([tip.real, tip.imag])
+        if not second:
+            return ModelTerms(b, None, g, jac, None, xy)
+        dq = self._q(dq)
+        a_dot, w_dot = self._jacobians_dot(kin, a, w, dq)
+        jdc = 1j * (jc @ dq) + w_dot
+        c = (ah @ (self._mass_col * a_dot)).real
+        return ModelTerms(b, c, g, jac, _planar(jdc), xy)
 
     def forward_dynamics(self, q, dq, tau, f_ext=None) -> np.ndarray:
         """``ddq`` of the complete model (6.18); ``f_ext`` is a tip force ``(2,)`` [N] in world
-        axes. The bias ``C dq + G`` is one RNEA pass with ``ddxi = dJ_m dq`` (eq. 6.8)."""
+        axes."""
+        t = self.terms(q, dq)
         q, dq = self._q(q), self._q(dq)
         tau = np.broadcast_to(np.asarray(tau, dtype=float), (self.n,))
-        S, rows, _, tip, jm, d2 = self._chain(q)
-        jmd_dq = np.zeros_like(jm)
-        jmd_dq[:, 1] = jmd_dq[:, 2] = d2 * dq * dq
-        bias_xi = rigid.planar_rnea(
-            S, rows, (jm * dq[:, None]).ravel(), jmd_dq.ravel(), self.gravity
-        )
-        rhs = tau - self.damping * dq - self.stiffness * q
-        rhs = rhs - (bias_xi * jm.ravel()).reshape(self.n, -1).sum(axis=1)
+        rhs = tau - self.damping * dq - self.stiffness * q - t.C @ dq - t.G
         if f_ext is not None:
             f = np.asarray(f_ext, dtype=float)
             if f.shape != (2,):
@@ -316,10 +424,44 @@ class AugmentedModel:
                     f"f_ext has shape {f.shape}: expected a planar tip force (2,)",
                     parameter="f_ext",
                 )
-            jxi = self._tip_jacobian_xi(S, tip)
-            rhs = rhs + ((f @ jxi) * jm.ravel()).reshape(self.n, -1).sum(axis=1)
-        b = self._project(rigid.planar_crba(S, rigid.composite_inertias(rows)), jm, jm)
-        return np.linalg.solve(b, rhs)
+            rhs = rhs + f @ t.J
+        return np.linalg.solve(t.B, rhs)
+
+    def bias_rnea(self, q, dq) -> np.ndarray:
+        """``C(q, dq) dq + G(q)`` by one planar RNEA pass over the 24-joint chain with
+        ``ddxi = dJ_m dq`` (eq. 6.8), projected by ``J_m^T``: the recursive route, kept to
+        check the fast path against."""
+        q, dq = self._q(q), self._q(dq)
+        S, rows, _, _, jm, d2 = self._chain(q)
+        jmd_dq = np.zeros_like(jm)
+        jmd_dq[:, 1] = jmd_dq[:, 2] = d2 * dq * dq
+        bias_xi = rigid.planar_rnea(
+            S, rows, (jm * dq[:, None]).ravel(), jmd_dq.ravel(), self.gravity
+        )
+        return (bias_xi * jm.ravel()).reshape(self.n, -1).sum(axis=1)
+
+    def chain_terms(self, q, dq) -> ModelTerms:
+        """``B``, ``C``, ``G``, ``J`` by the 24-joint recursive route (planar CRBA, the
+        Echeandia-Wensing Coriolis matrix and the composite-body gravity of :mod:`rigid`)
+        projected by eq. 6.10; the plain reference for the fast path (``J_dot`` is ``None``)."""
+        q, dq = self._q(q), self._q(dq)
+        S, rows, _, tip, jm, d2 = self._chain(q)
+        jmd = np.zeros_like(jm)
+        jmd[:, 1] = jmd[:, 2] = d2 * dq
+        ic = rigid.composite_inertias(rows)
+        bxi = rigid.planar_crba(S, ic)
+        cxi = rigid.planar_coriolis(S, rows, (jm * dq[:, None]).ravel(), ic)
+        c = self._project(bxi, jm, jmd) + self._project(cxi, jm, jm)
+        gxi = rigid.planar_gravity(S, ic, self.gravity)
+        jxi = self._tip_jacobian_xi(S, tip)
+        return ModelTerms(
+            self._project(bxi, jm, jm),
+            c,
+            (gxi * jm.ravel()).reshape(self.n, -1).sum(axis=1),
+            (jxi * jm.ravel()).reshape(2, self.n, -1).sum(axis=2),
+            None,
+            tip,
+        )
 
     # -- energies ----------------------------------------------------------------------------
 

@@ -13,6 +13,9 @@
 - :class:`SimcPid`: the PID (7.3) with gains from Skogestad's SIMC rule applied to a
   first-order-plus-delay model identified per segment (:func:`fit_fopdt`,
   :func:`identify_fopdt`).
+- :class:`KinematicInversion`: the benchmark's Cartesian reference (7.5) for the PID.
+- :class:`ActuationMap`: torques to piston placements in encoder ticks (7.9), pre-load and
+  saturation at 0-1000 ticks (7.2.2.1).
 - ``ModelPlant``: the PCC model (6.18) as a plant (:class:`fabkit.control.sim.pcc_plant.PccPlant`).
 
 Units SI (m, rad, N m, s). ``q``, ``dq``, ``tau`` are ``(n,)``; Cartesian quantities ``(2,)``
@@ -35,11 +38,13 @@ from fabkit.control.sim.pcc_plant import PccPlant
 from fabkit.errors import SolverError, ValidationError
 
 __all__ = [
+    "ActuationMap",
     "CartesianImpedanceController",
     "ContactInfo",
     "ContactPlanner",
     "CurvatureController",
     "Fopdt",
+    "KinematicInversion",
     "ModelPlant",
     "PlanStep",
     "SimcPid",
@@ -60,8 +65,10 @@ __all__ = [
 
 #: Amplitude of the sinusoidal curvature reference (7.6): pi/12 rad per segment.
 SINE_AMPLITUDE_RAD = math.pi / 12
-#: Relative step for the central difference of ``J`` along ``dq`` (``dJ/dt``): ~eps^(1/3).
-JDOT_STEP = 1e-6
+#: ``det / trace^2`` of ``J B^-1 J^T`` (~ its reciprocal condition number) below which the tip
+#: Jacobian counts as singular in (6.36): rounding leaves ~1e-30 at the straight arm, while the
+#: 7.2.1.5 start (0.05 rad per segment) has ~1e-4.
+SINGULAR_RCOND = 1e-12
 #: SIMC (Skogestad 2003): the integral time is capped at ``4 (tau_c + theta)``.
 SIMC_INTEGRAL_FACTOR = 4.0
 
@@ -147,10 +154,10 @@ class CurvatureController:
     def __call__(self, t: float, q, dq, ref: Reference, dt: float = 0.0) -> np.ndarray:
         m = self.model
         qr, dqr, ddqr = ref(t)
-        tau = m.stiffness * qr + m.damping * dqr + m.G(q)
-        if self.dynamic_terms:
-            tau = tau + m.C(q, dq) @ dqr + m.B(q) @ ddqr
-        return tau
+        if not self.dynamic_terms:
+            return m.stiffness * qr + m.damping * dqr + m.G(q)
+        terms = m.terms(q, dq)
+        return m.stiffness * qr + m.damping * dqr + terms.G + terms.C @ dqr + terms.B @ ddqr
 
 
 # -- SIMC PID (7.3) ---------------------------------------------------------------------------
@@ -337,36 +344,124 @@ class CartesianImpedanceController:
         return forward_kinematics(q, m.lengths, m.base_angle)[-1, :2]
 
     def jacobian_dot(self, q, dq) -> np.ndarray:
-        """``dJ/dt`` along ``dq`` by a central difference of the analytic ``J``."""
-        h = JDOT_STEP / max(1.0, float(np.max(np.abs(dq))))
-        return (self.model.J(q + h * dq) - self.model.J(q - h * dq)) / (2 * h)
+        """``dJ/dt`` along ``dq`` (the model's analytic derivative)."""
+        return self.model.J_dot(q, dq)
 
     def __call__(self, q, dq, x_d, dt: float = 0.0, contact: ContactInfo | None = None):
         m = self.model
         q, dq = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
-        J, B, C = m.J(q), m.B(q), m.C(q, dq)
-        try:
-            jb = dynamically_consistent_pinv(J, B)
-            eta = cartesian_coriolis(J, B, C, self.jacobian_dot(q, dq))
-        except np.linalg.LinAlgError as exc:
+        t = m.terms(q, dq)
+        J = t.J
+        # 6.36-6.38 sharing one solve: B^-1 J^T, Lambda, J_B^+ and
+        # eta = Lambda (J B^-1 C - dJ) with J B^-1 C = (B^-1 J^T)^T C (B symmetric)
+        binv_jt = np.linalg.solve(t.B, J.T)
+        lam_inv = J @ binv_jt
+        (p, r), (_, s) = lam_inv.tolist()
+        if not p * s - r * r > SINGULAR_RCOND * (p + s) ** 2:
             raise SolverError(
                 f"Cartesian impedance (6.35) at q = {np.round(q, 4).tolist()}: the tip Jacobian "
                 "is singular (a straight arm cannot move along itself); start from a bent "
                 "configuration"
-            ) from exc
-        x = self.tip(q)
-        null = np.eye(m.n) - jb @ J
-        tau = (
-            J.T @ (jb.T @ (m.stiffness * q + m.damping * dq))
-            + m.G(q)
-            + J.T @ (eta @ (null @ dq))
-            + J.T @ (self.kc @ (np.asarray(x_d, dtype=float) - x) - self.dc @ (J @ dq))
+            )
+        lam = np.linalg.inv(lam_inv)
+        jb = binv_jt @ lam
+        eta = lam @ (binv_jt.T @ t.C - t.J_dot)
+        err = np.asarray(x_d, dtype=float) - t.tip
+        null_dq = dq - jb @ (J @ dq)
+        force = (
+            jb.T @ (m.stiffness * q + m.damping * dq)
+            + eta @ null_dq
+            + self.kc @ err
+            - self.dc @ (J @ dq)
         )
         if contact is not None and self.integral_gain > 0.0:
             n_par = contact.parallel
-            self.integral += float(n_par @ (np.asarray(x_d, dtype=float) - x)) * dt
-            tau = tau + self.integral_gain * (J.T @ n_par) * self.integral
-        return tau
+            self.integral += float(n_par @ err) * dt
+            force = force + self.integral_gain * self.integral * n_par
+        return J.T @ force + t.G
+
+
+# -- the benchmark's kinematic inversion (7.5) ----------------------------------------------------
+
+
+class KinematicInversion:
+    """The benchmark's reference (7.5): ``dq_bar = J^+(q) (x_d - x)``, ``q_bar`` its Euler
+    integral from the start configuration ``q0``; called as a :data:`Reference` it hands the
+    PID ``(q_bar, dq_bar, 0)``."""
+
+    def __init__(self, model: AugmentedModel, q0) -> None:
+        self.model = model
+        self.q_bar = np.asarray(q0, dtype=float).copy()
+        self.dq_bar = np.zeros_like(self.q_bar)
+
+    def update(self, q, x, x_d, dt: float) -> None:
+        """One controller period: ``x`` the measured tip, ``x_d`` the Cartesian target [m]."""
+        self.dq_bar = np.linalg.pinv(self.model.J(q)) @ (np.asarray(x_d) - x)
+        self.q_bar = self.q_bar + self.dq_bar * dt
+
+    def __call__(self, t: float):
+        return self.q_bar, self.dq_bar, np.zeros_like(self.q_bar)
+
+
+# -- actuation in the hardware's units (7.9) -----------------------------------------------------
+
+#: Encoder ticks of the linear actuators' full stroke (7.2.2.1: "ranging from 0 to 1000 tics").
+ENCODER_FULL_SCALE_TICKS = 1000.0
+
+
+@dataclass(frozen=True, eq=False)
+class ActuationMap:
+    """Eq. 7.9, ``tau_i = zeta_i l_i``: the torque ``tau_i`` [N m] asks for the differential
+    piston placement ``l_i = tau_i / zeta_i`` [ticks]; the agonist piston goes to
+    ``preload + l_i`` and the antagonist to ``preload - l_i`` (7.2.2.1: one chamber inflated,
+    the other deflated by the same amount, both pre-loaded), each saturated to
+    ``[0, full_scale]`` ticks. The torque produced is ``zeta_i (a_i - b_i) / 2`` of the
+    saturated placements ``a_i``, ``b_i``: ``tau`` itself inside the limits."""
+
+    gains_Nm_per_tick: np.ndarray
+    preload_ticks: float = ENCODER_FULL_SCALE_TICKS / 2
+    full_scale_ticks: float = ENCODER_FULL_SCALE_TICKS
+
+    def __post_init__(self) -> None:
+        zeta = np.atleast_1d(np.asarray(self.gains_Nm_per_tick, dtype=float))
+        if zeta.ndim != 1 or not np.all(np.isfinite(zeta)) or not np.all(zeta > 0):
+            raise ValidationError(
+                f"gains_Nm_per_tick = {zeta.tolist()}: every static gain (7.9) must be finite "
+                "and positive",
+                parameter="gains_Nm_per_tick",
+            )
+        if not self.full_scale_ticks > 0 or not 0 <= self.preload_ticks <= self.full_scale_ticks:
+            raise ValidationError(
+                f"preload_ticks = {self.preload_ticks}: must lie within the stroke "
+                f"[0, {self.full_scale_ticks}] ticks",
+                parameter="preload_ticks",
+            )
+        zeta.flags.writeable = False
+        object.__setattr__(self, "gains_Nm_per_tick", zeta)
+
+    @property
+    def torque_limit_Nm(self) -> np.ndarray:
+        """Largest torque magnitude [N m] per segment, ``zeta full_scale / 2``: one piston at
+        full stroke and the other fully retracted, whatever the pre-load."""
+        return self.gains_Nm_per_tick * (self.full_scale_ticks / 2.0)
+
+    @property
+    def linear_limit_Nm(self) -> np.ndarray:
+        """Torque magnitude [N m] up to which neither piston saturates (``tau`` is exact)."""
+        room = min(self.full_scale_ticks - self.preload_ticks, self.preload_ticks)
+        return self.gains_Nm_per_tick * room
+
+    def pistons(self, tau) -> np.ndarray:
+        """Saturated ``(n, 2)`` agonist and antagonist placements [ticks] for torques ``tau``."""
+        tau = _vec(tau, len(self.gains_Nm_per_tick), "tau")
+        l_ = tau / self.gains_Nm_per_tick
+        both = np.column_stack([self.preload_ticks + l_, self.preload_ticks - l_])
+        return np.clip(both, 0.0, self.full_scale_ticks)
+
+    def torque(self, tau) -> np.ndarray:
+        """The torques [N m] the saturated pistons produce when ``tau`` is asked for."""
+        p = self.pistons(tau)
+        return self.gains_Nm_per_tick * (p[:, 0] - p[:, 1]) / 2.0
 
 
 # -- contact planning (Algorithm 6.1) ---------------------------------------------------------

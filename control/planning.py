@@ -15,7 +15,26 @@ from fabkit.errors import ValidationError
 from .envelope import HullModel, arm_hull, hull_jacobians
 from .environment import Environment
 from .ik import ArmKinematics, solve_ik
+from .model_control import ContactInfo, ContactPlanner, PlanStep, contact_plan
 from .pcc import forward_kinematics, tip_jacobian, wrap_angle
+
+# Algorithm 6.1 (contact planning) lives in model_control beside the impedance controller it
+# feeds; re-exported here with the other planners (model_control does not import this module)
+__all__ = [
+    "BARRIER_SCALE_M",
+    "PLANNER_FTOL",
+    "PLANNER_MAXITER",
+    "ContactInfo",
+    "ContactPlanner",
+    "GraspPlan",
+    "PlanResult",
+    "PlanStep",
+    "WaypointResult",
+    "contact_plan",
+    "plan_goals",
+    "plan_grasp",
+    "plan_whole_arm",
+]
 
 #: Length scale [m] of the log barrier's argument: ln(a.b / BARRIER_SCALE + 1). Algorithm 5.4
 #: writes ln(a.b + 1) in the thesis' working unit; we measure b in arm half-widths (1 cm by

@@ -7,6 +7,8 @@
   the curvature controller (6.29) and the SIMC PID (7.3) over frequency.
 - :func:`surface_tracing` (7.2.1.5, Fig. 7-8/7-9): Algorithm 6.1 with the Cartesian impedance
   controller (6.35) and with the PID plus kinematic inversion (7.5) against the wall field (7.8).
+- :func:`~fabkit.control.reproduce_physical.physical` (7.2.2.3, Fig. 7-13): the physical arm's
+  identified model (7.11), G = 0, behind saturating pistons (7.9), tracking (7.12)-(7.14).
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ from __future__ import annotations
 import time
 
 import numpy as np
+
+from .reproduce_physical import physical, plot_physical
 
 #: Thesis 7.2.1.2: identified per-segment stiffness [N m/rad] and damping [N m s/rad] ranges.
 THESIS_IDENTIFICATION = {
@@ -273,29 +277,18 @@ SURFACE_START_RAD = 0.05
 SURFACE_CONTACT_STEP_S = 2e-4
 
 
-class _KinematicInversion:
-    """The benchmark's reference (7.5): ``dq_bar = J^+(q) (x_d - x)``, ``q_bar`` its Euler
-    integral from the start configuration, handed to the PID as ``(q_bar, dq_bar, 0)``."""
-
-    def __init__(self, model, q0) -> None:
-        self.model = model
-        self.q_bar = np.asarray(q0, dtype=float).copy()
-        self.dq_bar = np.zeros_like(self.q_bar)
-
-    def update(self, q, x, x_d, dt: float) -> None:
-        self.dq_bar = np.linalg.pinv(self.model.J(q)) @ (np.asarray(x_d) - x)
-        self.q_bar = self.q_bar + self.dq_bar * dt
-
-    def __call__(self, t: float):
-        return self.q_bar, self.dq_bar, np.zeros_like(self.q_bar)
-
-
 def _surface_trial(
     target, controller: str, duration_s: float, dt: float, pid_gains, contact_step_s: float
 ) -> dict:
     """One target of 7.2.1.5 on the MuJoCo chain with the wall field; returns the final tip,
     its error and the tip path."""
-    from .model_control import CartesianImpedanceController, ContactInfo, ContactPlanner, SimcPid
+    from .model_control import (
+        CartesianImpedanceController,
+        ContactInfo,
+        ContactPlanner,
+        KinematicInversion,
+        SimcPid,
+    )
     from .sim.mujoco_arm import FemArmParams, MujocoArmPlant, RepellingSurface
 
     plant = MujocoArmPlant(
@@ -314,7 +307,7 @@ def _surface_trial(
             model, SURFACE_KC_N_PER_M, SURFACE_DC_NS_PER_M, SURFACE_INTEGRAL_GAIN
         )
     else:
-        pid, inversion = SimcPid(*pid_gains), _KinematicInversion(model, q0)
+        pid, inversion = SimcPid(*pid_gains), KinematicInversion(model, q0)
     path, contact_at = [plant.tip()], None
     for k in range(round(duration_s / dt)):
         q, dq, x = plant.q(), plant.dq(), plant.tip()  # x measured (motion capture in 7.2.2)
@@ -459,4 +452,6 @@ REPRODUCTIONS = {
     "identification": identification,
     "fig7-6": fig7_6,
     "surface-tracing": surface_tracing,
+    "physical": physical,
 }
+PLOTS = {"fig7-6": plot_fig7_6, "surface-tracing": plot_surface_tracing, "physical": plot_physical}

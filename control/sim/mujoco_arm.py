@@ -406,14 +406,16 @@ class MujocoArmPlant:
             self._advance(dt, self.params.timestep_s)
             return self.q()
         t_end = self.data.time + dt
+        coarse = self.params.timestep_s
         while self.data.time < t_end - SUBSTEP_SLACK * dt:
-            remaining = t_end - self.data.time
-            near = self._near_surface()
-            h = self.params.contact_timestep_s if near else self.params.timestep_s
-            if near:
-                self._advance_with_field(min(remaining, h), h)
+            chunk = min(t_end - self.data.time, coarse)
+            # the band test runs once per coarse step: near the surface the chunk is covered in
+            # contact steps with the field re-evaluated at each (leaving the band is noticed at
+            # the next coarse boundary, so the fine steps may only last longer)
+            if self._near_surface():
+                self._advance_with_field(chunk, self.params.contact_timestep_s)
             else:
-                self._advance(min(remaining, h), h)
+                self._advance(chunk, coarse)
         return self.q()
 
     def _advance(self, dt: float, h_max: float) -> None:
@@ -425,6 +427,7 @@ class MujocoArmPlant:
     def _advance_with_field(self, dt: float, h_max: float) -> None:
         nstep = max(1, math.ceil(dt / h_max - SUBSTEP_SLACK))
         self.model.opt.timestep = dt / nstep
+        self.data.xfrc_applied[:] = 0.0
         for _ in range(nstep):
             mujoco.mj_step1(self.model, self.data)  # positions of the current state
             self._apply_field()
@@ -439,6 +442,9 @@ class MujocoArmPlant:
         """Eq. (7.8) at the loaded sites as ``xfrc_applied`` (force plus its moment about the
         body's centre of mass, where MuJoCo applies the wrench)."""
         xfrc = self.data.xfrc_applied
+        if len(self._sites) == 1:  # the tip alone (default): scalar arithmetic, no temporaries
+            self._apply_field_at_tip(xfrc)
+            return
         xfrc[:] = 0.0
         pos = self.data.site_xpos[self._sites]
         f2 = self.surface.force(pos[:, [0, 2]])
@@ -447,6 +453,25 @@ class MujocoArmPlant:
         arm = pos - self.data.xipos[self._site_bodies]
         np.add.at(xfrc[:, :3], self._site_bodies, f3)
         np.add.at(xfrc[:, 3:], self._site_bodies, np.cross(arm, f3))
+
+    def _apply_field_at_tip(self, xfrc) -> None:
+        """:meth:`_apply_field` for one site (the same force and moment, in floats)."""
+        srf = self.surface
+        (nx, ny), (ox, oy) = srf._n.tolist(), srf.point
+        px, py, pz = self.data.site_xpos[self._sites[0]].tolist()
+        body = self._site_bodies[0]
+        cx, cy, cz = self.data.xipos[body].tolist()
+        u = srf.gain_per_m * ((ox - px) * nx + (oy - pz) * ny)
+        # the logistic of eq. (7.8) without overflow for any depth (as scipy's expit)
+        mag = (
+            srf.magnitude_N / (1.0 + math.exp(-u))
+            if u >= 0
+            else (srf.magnitude_N * math.exp(u) / (1.0 + math.exp(u)))
+        )
+        fx, fz = mag * nx, mag * ny
+        ax, ay, az = px - cx, py - cy, pz - cz
+        # force (fx, 0, fz) at arm (ax, ay, az): moment arm x force
+        xfrc[body] = (fx, 0.0, fz, ay * fz, az * fx - ax * fz, -ay * fx)
 
     # ---- validation ----------------------------------------------------------------------
     def _check_seg(self, v, name: str) -> np.ndarray:

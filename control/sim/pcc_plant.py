@@ -80,15 +80,16 @@ class PccPlant:
         steps = max(1, int(np.ceil(dt / self.max_step - 1e-9)))
         h = dt / steps
         m = self.model
-        k, d = np.diag(m.stiffness), np.diag(m.damping)
+        k = m.stiffness
+        implicit = np.diag(h * m.damping + h * h * k)
         q, dq = self._q, self._dq
         for _ in range(steps):
-            b = m.B(q)
-            rhs = tau - m.C(q, dq) @ dq - m.G(q) - k @ q
+            t = m.terms(q, dq)  # B, C, G, J and the tip from one kinematic pass
+            rhs = tau - t.C @ dq - t.G - k * q
             if self.f_ext is not None:
-                f = self.f_ext(self.tip_of(q)) if callable(self.f_ext) else self.f_ext
-                rhs = rhs + m.J(q).T @ np.asarray(f, float)
-            dq = np.linalg.solve(b + h * d + h * h * k, b @ dq + h * rhs)
+                f = self.f_ext(t.tip) if callable(self.f_ext) else self.f_ext
+                rhs = rhs + np.asarray(f, float) @ t.J
+            dq = np.linalg.solve(t.B + implicit, t.B @ dq + h * rhs)
             q = q + h * dq
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
             raise SolverError(f"the PCC plant diverged at t = {self.time:g} s (step {h:g} s)")

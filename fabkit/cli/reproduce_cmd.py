@@ -7,23 +7,24 @@ import click
 from fabkit.cli.common import json_option
 from fabkit.cli.output import emit_json
 
-NAMES = ("identification", "fig7-6", "surface-tracing")
+NAMES = ("identification", "fig7-6", "surface-tracing", "physical")
 #: ``--quick``: small runs of the same experiments (for a smoke test, not the thesis' numbers).
 QUICK = {
     "fig7-6": {"frequencies": (0.3, 1.0, 3.0, 10.0), "duration_s": 12.0},
     "surface-tracing": {"targets": 3, "duration_s": 6.0},
+    "physical": {"amplitudes_deg": (13.0,), "omega_multiples": (8,)},
 }
 
 
 @click.command()
 @click.argument("name", type=click.Choice(NAMES))
-@click.option("--quick", is_flag=True, help="Small parameters (fig7-6, surface-tracing).")
+@click.option("--quick", is_flag=True, help="Small parameters (all but identification).")
 @click.option(
     "--workers",
     type=click.IntRange(1, 64),
     default=1,
     show_default=True,
-    help="Parallel processes (fig7-6, surface-tracing).",
+    help="Parallel processes (all but identification).",
 )
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), help="Write a PNG.")
 @click.option("--force", is_flag=True, help="Overwrite the --plot file.")
@@ -43,10 +44,9 @@ def reproduce(
     if plot_path is not None:
         from fabkit.meshio import write_atomic
 
-        plotter = {"fig7-6": rp.plot_fig7_6, "surface-tracing": rp.plot_surface_tracing}
-        if name not in plotter:
+        if name not in rp.PLOTS:
             raise click.UsageError(f"--plot is not available for {name}")
-        write_atomic(plot_path, plotter[name](result), force=force)
+        write_atomic(plot_path, rp.PLOTS[name](result), force=force)
     if name == "surface-tracing":
         for data in result["ours"].values():
             for run in data["runs"]:
@@ -55,9 +55,13 @@ def reproduce(
         emit_json(result)
         return
     click.echo(f"{name}: {result['setup']['plant']}, {result['elapsed_s']:.1f} s")
-    {"identification": _identification, "fig7-6": _fig7_6, "surface-tracing": _surface}[name](
-        result
-    )
+    printers = {
+        "identification": _identification,
+        "fig7-6": _fig7_6,
+        "surface-tracing": _surface,
+        "physical": _physical,
+    }
+    printers[name](result)
 
 
 def _identification(result: dict) -> None:
@@ -100,3 +104,26 @@ def _surface(result: dict) -> None:
             f"ours ({name}, {len(data['runs'])} targets): mean {e['mean']:.3g} m, "
             f"min {e['min']:.3g} m, max {e['max']:.3g} m"
         )
+
+
+def _physical(result: dict) -> None:
+    ours = result["ours"]
+    click.echo(f"thesis (Fig. 7-13): {result['thesis']['claim']}")
+    pid = "l2_pid_rad" in ours["cases"][0]
+    head = f"{'case':<34}{'L2 (6.29)':>11}{'sat.':>6}" + (
+        f"{'L2 PID':>10}{'sat.':>6}" if pid else ""
+    )
+    click.echo(head)
+    for r in ours["cases"]:
+        sat = r["saturated_fraction_curvature"]
+        line = f"{r['case']:<34}{r['l2_curvature_rad']:>11.4f}{sat:>6.0%}"
+        if pid:
+            line += f"{r['l2_pid_rad']:>10.4f}{r['saturated_fraction_pid']:>6.0%}"
+        click.echo(line)
+    for r in ours["cases"]:
+        if "tau12_phase_shift_periods" in r:
+            click.echo(
+                f"ours (7.14): tau_1,2 / tau_3..6 amplitude {r['tau12_to_tau36_amplitude']:.2f}, "
+                f"phase shift {r['tau12_phase_shift_periods']:.2f} periods (thesis: larger, "
+                f"~{result['thesis']['tau12_phase_shift_periods']:g})"
+            )

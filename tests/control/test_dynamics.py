@@ -359,3 +359,31 @@ def test_scalars_broadcast_and_impedance_constructor():
     np.testing.assert_array_equal(m.damping, [2.0] * 3)
     np.testing.assert_array_equal(m.lengths, [0.175] * 3)
     assert m.n == 3
+
+
+# -- the fused fast path (module docstring) against the 24-joint recursive route --------------
+
+
+@pytest.mark.parametrize("q", configurations())
+def test_fast_path_equals_the_24_joint_recursive_route(q):
+    m = model(k=0.3, d=0.1, base_angle=0.4)
+    dq = np.random.default_rng(13).normal(size=N)
+    fast, chain = m.terms(q, dq), m.chain_terms(q, dq)
+    scale = np.abs(chain.B).max()
+    np.testing.assert_allclose(fast.B, chain.B, atol=1e-14 * max(scale, 1.0))
+    np.testing.assert_allclose(fast.C, chain.C, atol=1e-13)
+    np.testing.assert_allclose(fast.G, chain.G, atol=1e-13)
+    np.testing.assert_allclose(fast.J, chain.J, atol=1e-14)
+    np.testing.assert_allclose(fast.tip, chain.tip, atol=1e-14)
+    # the single-term methods are the same numbers; C dq + G equals one RNEA pass
+    np.testing.assert_array_equal(m.B(q), fast.B)
+    np.testing.assert_array_equal(m.G(q), fast.G)
+    np.testing.assert_allclose(fast.C @ dq + fast.G, m.bias_rnea(q, dq), atol=1e-13)
+
+
+@pytest.mark.parametrize("q", configurations()[::2])
+def test_jacobian_rate_is_the_time_derivative_of_J(q):
+    m = model()
+    dq = np.random.default_rng(17).normal(size=N)
+    np.testing.assert_allclose(m.J_dot(q, dq), central(m.J, q, dq), atol=1e-8)
+    assert m.terms(q).C is None and m.terms(q).J_dot is None

@@ -31,7 +31,7 @@ from fabkit.control.model_control import (
     wall_targets,
 )
 from fabkit.control.pcc import forward_kinematics
-from fabkit.errors import SolverError
+from fabkit.errors import SolverError, ValidationError
 
 N = 6
 L = 0.175  # 7.2.1.1
@@ -196,3 +196,82 @@ def test_curvature_control_on_mujoco_slow_sine(mujoco_runs):
 def test_curvature_control_beats_simc_pid(mujoco_runs, omega):
     """Fig. 7-6: the proposed controller beats the SIMC PID for omega >= 1 rad/s."""
     assert mujoco_runs["curvature", omega] < mujoco_runs["pid", omega]
+
+
+# -- actuation in ticks (7.9) and the kinematic inversion (7.5) ---------------------------------
+
+
+def test_actuation_map_is_eq_7_9_inside_the_stroke_and_saturates_at_0_and_1000_ticks():
+    from fabkit.control.model_control import ActuationMap
+
+    zeta = np.array([2.4e-5, 3.4e-5])  # thesis 7.11, segments 1-2 [N m/tick]
+    act = ActuationMap(zeta)  # pre-load at mid-stroke
+    tau = np.array([0.005, -0.008])
+    pistons = act.pistons(tau)
+    np.testing.assert_allclose(pistons[:, 0] - 500.0, tau / zeta)  # l = tau / zeta
+    np.testing.assert_allclose(pistons[:, 0] + pistons[:, 1], 1000.0)  # opposed, same amount
+    np.testing.assert_allclose(act.torque(tau), tau)
+    big = act.torque([1.0, -1.0])
+    np.testing.assert_allclose(big, [zeta[0] * 500.0, -zeta[1] * 500.0])
+    np.testing.assert_allclose(act.torque_limit_Nm, zeta * 500.0)
+    assert np.all(act.pistons([1.0, -1.0]) >= 0) and np.all(act.pistons([1.0, -1.0]) <= 1000)
+    # a low pre-load: linear only to the pre-load, the torque limit is still zeta * 500
+    low = ActuationMap(zeta, preload_ticks=200.0)
+    np.testing.assert_allclose(low.linear_limit_Nm, zeta * 200.0)
+    np.testing.assert_allclose(low.torque([1.0, 1.0]), zeta * 500.0)
+    assert low.torque([zeta[0] * 300.0, 0.0])[0] == pytest.approx(zeta[0] * 250.0)
+    with pytest.raises(ValidationError, match="preload_ticks"):
+        ActuationMap(zeta, preload_ticks=1200.0)
+    with pytest.raises(ValidationError, match="gains"):
+        ActuationMap([2.4e-5, 0.0])
+
+
+def test_kinematic_inversion_drives_the_model_tip_to_the_target(model):
+    from fabkit.control.model_control import KinematicInversion
+
+    q = np.full(N, 0.2)
+    inv = KinematicInversion(model, q)
+    target = forward_kinematics(np.full(N, 0.3), model.lengths, model.base_angle)[-1, :2]
+    for _ in range(400):  # follow q_bar exactly: x converges to x_d at rate 1/s
+        inv.update(q, forward_kinematics(q, model.lengths, model.base_angle)[-1, :2], target, 0.02)
+        q = inv(0.0)[0]
+    tip = forward_kinematics(q, model.lengths, model.base_angle)[-1, :2]
+    assert np.linalg.norm(tip - target) < 1e-4
+
+
+def test_controllers_and_planning_re_export_the_chapter_6_controllers():
+    from fabkit.control import controllers, model_control, planning
+
+    for name in (
+        "CurvatureController",
+        "CartesianImpedanceController",
+        "SimcPid",
+        "KinematicInversion",
+        "ActuationMap",
+        "dynamically_consistent_pinv",
+    ):
+        assert getattr(controllers, name) is getattr(model_control, name)
+        assert name in controllers.__all__
+    for name in ("contact_plan", "ContactPlanner", "ContactInfo", "PlanStep"):
+        assert getattr(planning, name) is getattr(model_control, name)
+        assert name in planning.__all__
+    assert "plan_whole_arm" in planning.__all__ and "ConfigurationController" in controllers.__all__
+
+
+def test_impedance_step_matches_the_explicit_formulas_6_35_to_6_38(model):
+    q, dq, x_d = np.full(N, 0.15), np.linspace(-0.3, 0.4, N), np.array([0.3, -0.7])
+    ctrl = CartesianImpedanceController(model, 3.0, 3.0)
+    J, B, C, G = model.J(q), model.B(q), model.C(q, dq), model.G(q)
+    jb = dynamically_consistent_pinv(J, B)
+    h = 1e-6
+    jdot = (model.J(q + h * dq) - model.J(q - h * dq)) / (2 * h)
+    eta = cartesian_coriolis(J, B, C, jdot)
+    x = forward_kinematics(q, model.lengths, model.base_angle)[-1, :2]
+    k, d = model.stiffness, model.damping
+    expected = (
+        J.T @ (jb.T @ (k * q + d * dq))
+        + G
+        + J.T @ (eta @ ((np.eye(N) - jb @ J) @ dq))
+        + J.T @ (3.0 * (x_d - x) - 3.0 * (J @ dq))
+    )
+    np.testing.assert_allclose(ctrl(q, dq, x_d), expected, rtol=1e-7, atol=1e-9)

@@ -151,3 +151,25 @@ def test_rejects_bad_inputs(plant):
         MujocoArmPlant(contact_points="elbow")
     with pytest.raises(ValidationError):
         FemArmParams(contact_timestep_s=0.1, timestep_s=0.01)
+
+
+@pytest.mark.parametrize("depth_m", [-3e-4, 0.0, 2e-4, 0.05])
+def test_tip_field_fast_path_equals_the_general_wrench(depth_m):
+    """The scalar tip path of ``_apply_field`` gives the general path's force and moment."""
+    plant = MujocoArmPlant(surface=RepellingSurface.wall(0.4))
+    plant.reset_curvature(np.full(6, 0.3))
+    tip = plant.tip()
+    plant.surface = RepellingSurface.wall(tip[0] + depth_m)  # the tip at the given depth
+    mujoco.mj_kinematics(plant.model, plant.data)
+    mujoco.mj_comPos(plant.model, plant.data)
+    fast = np.zeros_like(plant.data.xfrc_applied)
+    plant._apply_field_at_tip(fast)
+    pos = plant.data.site_xpos[plant._sites]
+    f2 = plant.surface.force(pos[:, [0, 2]])
+    f3 = np.column_stack([f2[:, 0], np.zeros(1), f2[:, 1]])
+    arm = pos - plant.data.xipos[plant._site_bodies]
+    general = np.zeros_like(fast)
+    general[plant._site_bodies, :3] = f3
+    general[plant._site_bodies, 3:] = np.cross(arm, f3)
+    np.testing.assert_allclose(fast, general, rtol=1e-12, atol=1e-15)
+    assert abs(fast[plant._site_bodies[0], 0]) > 0.0

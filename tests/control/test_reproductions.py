@@ -76,3 +76,63 @@ def test_reproduce_fig7_6_quick_cli_json_and_plot(tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     again = CliRunner().invoke(cli, ["reproduce", "fig7-6", "--quick", "--plot", str(png)])
     assert again.exit_code == 2 and "error:" in again.output  # no overwrite without --force
+
+
+# -- physical (7.2.2.3, Fig. 7-13) ---------------------------------------------------------------
+
+
+def test_physical_saturation_is_what_limits_the_thesis_parameters():
+    from fabkit.control.model_control import ActuationMap
+    from fabkit.control.reproduce_physical import (
+        PHYSICAL_ZETA_NM_PER_TICK,
+        physical,
+        physical_cases,
+        physical_model,
+        raised_cosine_reference,
+    )
+
+    kwargs = {
+        "amplitudes_deg": (13.0,),
+        "omega_multiples": (8,),
+        "duration_s": 8.0,
+        "controllers": ("curvature",),
+    }
+    real = physical(**kwargs, seed=0)
+    ideal = physical(**kwargs, seed=None, saturate=False)
+    assert [r["case"] for r in real["ours"]["cases"]][1:] == ["7.13", "7.14"]
+    assert "claim" in real["thesis"] and real["thesis"]["parameters"]["mass_kg"] == 0.334
+    # (6.29)'s feed-forward for (7.12) needs more than zeta * 500 ticks on segment 1: the
+    # inertia of 0.334 kg segments at omega = 2.5 rad/s (B ddq_r) dwarfs k q_r
+    _, alpha, omega = physical_cases((13.0,), (8,))[0]
+    m, ref = physical_model(), raised_cosine_reference(alpha, omega)
+    peak = max(
+        abs(m.B(ref(t)[0]) @ ref(t)[2] + m.C(ref(t)[0], ref(t)[1]) @ ref(t)[1])[0]
+        for t in np.linspace(0, 2 * np.pi / omega, 50)
+    )
+    limit = ActuationMap(np.array(PHYSICAL_ZETA_NM_PER_TICK)).torque_limit_Nm[0]
+    assert peak > 5 * limit
+    for r_real, r_ideal in zip(real["ours"]["cases"], ideal["ours"]["cases"], strict=True):
+        assert r_real["saturated_fraction_curvature"] > 0.5
+        assert r_ideal["saturated_fraction_curvature"] == 0.0
+        # unlimited pistons and the exact model track better than the saturated arm
+        assert r_ideal["l2_curvature_rad"] < 0.8 * r_real["l2_curvature_rad"]
+    (hold,) = [r for r in ideal["ours"]["cases"] if r["case"] == "7.14"]
+    # (7.14): the model anticipates the torque that keeps segments 1-2 near 0 (their rms stays
+    # well below the 13 deg amplitude the others swing with) with larger tau_1, tau_2
+    assert hold["q12_rms_rad"] < 0.5 * np.radians(13.0)
+    assert hold["tau12_to_tau36_amplitude"] > 1.0
+
+
+@pytest.mark.slow
+def test_reproduce_physical_quick_cli_json_and_plot(tmp_path):
+    png = tmp_path / "fig7-13.png"
+    result = CliRunner().invoke(
+        cli, ["reproduce", "physical", "--quick", "--json", "--plot", str(png)]
+    )
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.output)
+    assert {"ours", "thesis", "setup"} <= set(data)
+    cases = data["ours"]["cases"]
+    assert len(cases) == 3 and all(c["l2_pid_rad"] > 0 for c in cases)
+    assert len(data["setup"]["pid_kp"]) == 6  # SIMC gains identified on the plant
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
