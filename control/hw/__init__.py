@@ -7,13 +7,15 @@
   actuator model, so every driver is tested against the real byte protocol.
 - ``safety``: displacement and rate limits, the loop and measurement watchdog (hold or deflate)
   and the emergency stop that stand between any controller and the actuators.
-- ``mocap``: the NatNet 3.x client (unicast and multicast UDP), the frame-of-data parser and
-  the configuration estimate from groups of four markers (Algorithm 5.1) with hold and timeout.
+- ``mocap``: the NatNet 3.x client (unicast and multicast UDP) and the frame-of-data parser.
+- ``mocap_frames``: the configuration estimate from groups of four markers (Algorithm 5.1)
+  with hold and timeout.
 - ``natnet_emulator``: a NatNet server on loopback streaming a simulated arm, with seeded loss.
 - ``link``: the versioned binary UDP messages between the two workstations.
 - ``sensors``: bend- and force-sensor calibration curves of the hand (3.6.2.3-3.6.2.4).
 - ``config``: ``hw.toml`` loading and validation.
-- ``hil``: hardware-in-the-loop runs, probe and calibration, emulated or on devices.
+- ``hil_tools``: the rig (emulated or real), the motor station, probe and calibration.
+- ``hil``: hardware-in-the-loop runs, emulated or on devices.
 
 No hardware is needed to import or test these modules; pyserial is an optional extra. The
 submodules are imported on use (``from fabkit.control.hw.hil import run_hil``).

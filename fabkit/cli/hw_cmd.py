@@ -91,7 +91,7 @@ def run(config_path, emulate, controller, duration, seed, mocap_loss, as_json) -
 @json_option
 def probe(config_path, emulate, as_json) -> None:
     """Read every Jrk channel and one motion-capture frame."""
-    from fabkit.control.hw.hil import probe as probe_rig
+    from fabkit.control.hw.hil_tools import probe as probe_rig
 
     config, emulated = _rig(config_path, emulate)
     result = probe_rig(config, emulate=emulated)
@@ -120,7 +120,7 @@ def probe(config_path, emulate, as_json) -> None:
 @json_option
 def calibrate(config_path, emulate, levels, settle, as_json) -> None:
     """Fit each segment's static gain dq/du from steps and motion capture (Fig. 7-12)."""
-    from fabkit.control.hw.hil import calibrate as calibrate_rig
+    from fabkit.control.hw.hil_tools import calibrate as calibrate_rig
     from fabkit.units import parse_quantity
 
     config, emulated = _rig(config_path, emulate)

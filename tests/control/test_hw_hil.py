@@ -6,21 +6,22 @@ generous bounds, never on exact timings.
 
 from __future__ import annotations
 
+import ast
 import dataclasses
+import pathlib
 
 import numpy as np
 import pytest
 
+from fabkit.control.hw import hil, hil_tools
 from fabkit.control.hw.config import LinkConfig, MocapConfig, RigConfig
-from fabkit.control.hw.hil import (
-    HilAborted,
-    HilFaults,
+from fabkit.control.hw.hil import HilAborted, HilFaults, run_hil
+from fabkit.control.hw.hil_tools import (
     arm_setup,
     calibrate,
     default_channels,
     default_limits,
     probe,
-    run_hil,
 )
 from fabkit.errors import HardwareError, ValidationError
 
@@ -143,3 +144,22 @@ def test_calibrate_recovers_the_model_gain():
     np.testing.assert_allclose(gains, result["model_gain_rad_per_m"], rtol=0.2)
     assert min(result["r_squared"]) > 0.95
     assert max(result["tracking_error_ticks"].values()) < 5.0
+
+
+def test_the_rig_and_bench_tools_are_still_importable_from_hil():
+    """``hil`` re-exports what moved to ``hil_tools`` (the same objects, listed in __all__)."""
+    moved = set(hil_tools.__all__) - {"Rig"}
+    assert moved <= set(hil.__all__)
+    for name in moved:
+        assert getattr(hil, name) is getattr(hil_tools, name), name
+    assert "hil" not in _sibling_imports(hil_tools)  # hil_tools stays below hil: no cycle
+
+
+def _sibling_imports(module) -> set[str]:
+    """Names of the ``fabkit.control.hw`` modules that ``module`` imports (``from .x``)."""
+    tree = ast.parse(pathlib.Path(module.__file__).read_text())
+    return {
+        node.module.split(".")[0]
+        for node in ast.walk(tree)
+        if isinstance(node, ast.ImportFrom) and node.level == 1 and node.module
+    }

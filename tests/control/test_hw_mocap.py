@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import ast
 import contextlib
 import math
+import pathlib
 import struct
 
 import numpy as np
@@ -11,19 +13,22 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from fabkit.control.hw import mocap, mocap_frames
 from fabkit.control.hw.mocap import (
     DEFAULT_MULTICAST_GROUP,
     NAT_FRAMEOFDATA,
-    ArmMarkers,
-    ConfigurationEstimator,
     FrameOfData,
     MalformedPacketError,
     NatNetClient,
     UnsupportedVersionError,
+    parse_packet,
+)
+from fabkit.control.hw.mocap_frames import (
+    ArmMarkers,
+    ConfigurationEstimator,
     arm_to_mocap,
     fit_plate,
     mocap_to_arm,
-    parse_packet,
 )
 from fabkit.control.hw.natnet_emulator import NatNetEmulator, encode_frame, pcc_source
 from fabkit.control.pcc import forward_kinematics
@@ -272,3 +277,17 @@ def test_arm_markers_validate():
         ArmMarkers((0.0,))
     with pytest.raises(ValidationError, match=r"mocap\.plate"):
         ArmMarkers(LENGTHS, plate=((0.0, 0.0, 0.0),))
+
+
+def test_the_frame_estimator_is_still_importable_from_mocap():
+    """``mocap`` re-exports what moved to ``mocap_frames`` (the same objects, in __all__)."""
+    moved = set(mocap_frames.__all__) - {"MarkerFrame"}
+    assert moved <= set(mocap.__all__)
+    for name in moved:
+        assert getattr(mocap, name) is getattr(mocap_frames, name), name
+    imports = {
+        node.module.split(".")[0]
+        for node in ast.walk(ast.parse(pathlib.Path(mocap_frames.__file__).read_text()))
+        if isinstance(node, ast.ImportFrom) and node.level == 1 and node.module
+    }
+    assert "mocap" not in imports  # mocap_frames stays below mocap: no cycle
