@@ -21,9 +21,18 @@ from the constraint (its face on the constraint side stays put: the film, the st
 layer, or the inner Mold Star tube of 12x the outer layer's modulus), so its centroid moves out
 by ``(d_u/2)(r - 1)``; ``delta`` is the shift of the neutral axis toward it (below).
 
-A pure follower moment bends a beam into an exact circular arc at any angle, so the free bend
-angle of the neutral axis is ``theta = M L / EI(p)`` with no solve (the constant-curvature angle
-the thesis measures; ``M`` is taken uniform over ``L`` as in :mod:`fabkit.analysis.fem`).
+The moment acts over the chamber SPAN ``L_c``, from the first to the last station the chambers
+are in (sliced from the generated solids): between the outermost end walls the fluid column
+carries the couple; beyond them the body is unloaded and stays straight (for the cylindrical
+segment the 40 mm channel in its 61 mm body, for the ribbed slots 34.5 of 37.8 mm, for the
+pleats the whole length). Inside the span the moment is taken uniform: the ribs and pleats
+between chambers bend by their ballooning walls, which a station-wise ``p A_c(x) e(x)`` cannot
+show. A pure follower moment bends the span into an exact circular arc at any angle, so the free
+bend angle of the neutral axis is ``theta = M L_c / EI_c(p)`` (``EI_c`` the span's series
+stiffness) with no solve; results report it as ``M L / EI(p)`` with the actuation stiffness
+``EI(p) = L EI_c(p) / L_c`` (:attr:`ChamberModel.actuation_EI_Nm2` at rest), the uniform beam
+with the same angle, which is what the constant-curvature models (PCC, the quasi-static plant)
+use. The structural stiffness against external loads stays ``EI_Nm2`` (the whole length).
 
 **Stiffening by the ballooned channel** (thesis 3.2.2.4: "the radial expansion causes a
 considerable increase in area moment of inertia"). Where the tube runs along the actuator its
@@ -37,7 +46,8 @@ modulus and ``EA_c`` the axial stiffness there,
     delta = E_w A_w (y_c - y_c0) / EA_c,
     EI_c(p) = EI_c + E_w dJ - EA_c delta^2                (parallel-axis theorem),
 
-and the series stiffness becomes ``L / EI(p) = L / EI - L_c / EI_c + L_c / EI_c(p)``. Slot and
+and the span's rotation becomes ``M L_c / EI_c(p)``, its compliance ``c(p) = EI_c / EI_c(p)``
+times the rest value. Slot and
 pocket walls lie mostly normal to the axis (they carry no bending stress in a section); for them
 ``dJ = delta = 0``. The ring keeps the small-strain modulus (secant law ``kappa = M / EI(p)``).
 
@@ -61,15 +71,24 @@ pocket walls lie mostly normal to the axis (they carry no bending stress in a se
   fluid work ``p dV`` that goes into bending equals ``M d(theta)``, so ``dV = (M/p) d(theta)``
   (``= G d(theta)`` with the current gain ``G = A_end e``); it is integrated so that the
   trapezoid sums of ``p dV_bend`` and ``M d(theta)`` agree exactly. With the tip free
-  ``theta_tip = theta``; blocked it is the linear clamped-plate value below.
+  ``theta_tip = theta``; blocked it is the linear clamped-plate value below (the chamber sees the
+  span's rotation, the relative turn of its end walls).
 
 **Blocking** (Fig. 3-6 bottom): a plate normal to the bending direction holds the tip's
-deflection at zero and lets it slide and rotate. For a clamped beam under a tip moment ``M`` and
-the plate force ``F`` the tip deflection ``M L^2/(2 EI) - F L^3/(3 EI)`` vanishes at
-``F = 3 M / (2 L)``; the tip then turns by ``theta/4``. ``F`` is independent of ``EI``: the
-stiffening raises the blocking force only through the larger ``A_end(p) e(p)``. This
-small-deflection result is the default; :func:`fabkit.analysis.fem.bend` with ``blocking=True``
-is the large-deflection check (at small load, where the rest geometry holds).
+deflection at zero and lets it slide and rotate. For the clamped beam (station stiffnesses of the
+sections, span compliance scaled by ``c(p)``) under the span moment ``M`` and the plate force
+``F`` at the tip, the tip deflection ``M a_M - F a_FF`` vanishes at ``F = M a_M / a_FF`` with
+
+    a_M = sum_span w (L - x) / EI,    a_FF = sum_all w [(L - x)^2 / EI + 1 / (k G A)]
+
+(unit-load integrals, with the Timoshenko shear term of the short, thick bodies, ``k G A`` as in
+:mod:`fabkit.analysis.fem`; the span's terms scale with ``c``), and the span then turns by
+``theta (1 - a_M^2 / (a_FF L_c / EI_c))``. For a uniform beam loaded over its whole length
+without shear these are the classical ``F = 3 M / (2 L)`` and ``theta / 4`` (tested). ``F``
+scales with ``M`` and only weakly with the stiffening (through the distribution of compliance),
+so it rises mainly through the larger ``A_end(p) e(p)``. This small-deflection result is the
+default; :func:`fabkit.analysis.fem.bend` with ``blocking=True`` is the large-deflection check
+(at small load, where the rest geometry holds).
 
 **Validity.** The equivalent tube is free: the restraint of a chamber by the rest of the body
 (beyond its thinnest wall) and by its closed ends is not modelled, so chamber compliance and
@@ -98,6 +117,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from fabkit.analysis.channel import P_ATM_PA
+from fabkit.analysis.fem import SHEAR_CORRECTION, SHEAR_MODULUS_RATIO
 from fabkit.analysis.hyperelastic import strain_lookup
 from fabkit.analysis.sections import section_properties
 from fabkit.analysis.thick_tube import inflate_thick_tube
@@ -109,7 +129,6 @@ if TYPE_CHECKING:
     from fabkit.actuators.base import Actuator
 
 __all__ = [
-    "BLOCKED_TIP_ROTATION",
     "MAX_ANGLE_RAD",
     "PRESSURE_STEPS",
     "BendingCurve",
@@ -127,11 +146,6 @@ MAX_ANGLE_RAD = math.pi
 #: Pressure steps of the tube inflation up to the bound; 400 keeps the chamber volume within ~1 %
 #: of the converged fixed point away from the limit point (checked in the tests with 4x steps).
 PRESSURE_STEPS = 400
-#: Tip rotation of the blocked beam over the free angle: clamped beam, tip moment M and the
-#: plate force F = 3M/(2L): theta_tip = M L/EI - F L^2/(2 EI) = M L / (4 EI).
-BLOCKED_TIP_ROTATION = 0.25
-#: Plate force per moment times length, F L / M, of the linear blocked beam (see module doc).
-BLOCKING_FORCE_FACTOR = 1.5
 
 
 def hydraulic_diameter(a_mm: float, b_mm: float) -> float:
@@ -171,11 +185,39 @@ class ChamberModel:
     chamber_EI_Nm2: float
     chamber_EA_N: float
     wall_modulus_pa: float
+    tip_deflection_per_moment_m_per_Nm: float
+    tip_compliance_in_span_m_per_N: float
+    tip_compliance_outside_m_per_N: float
+
+    @property
+    def actuation_EI_Nm2(self) -> float:
+        """``L EI_c / L_c``: the uniform stiffness whose angle under the moment over the whole
+        length equals the span's rotation ``M L_c / EI_c`` (the actuation law's EI at rest)."""
+        return self.length_m * self.chamber_EI_Nm2 / self.chamber_span_m
 
     @property
     def angle_per_pressure_rad_per_Pa(self) -> float:
-        """Small-pressure slope ``G_0 L / EI_0`` (the rest geometry)."""
-        return self.gain_Nm_per_Pa * self.length_m / self.EI_Nm2
+        """Small-pressure slope ``G_0 L_c / EI_c`` (the rest geometry)."""
+        return self.gain_Nm_per_Pa * self.chamber_span_m / self.chamber_EI_Nm2
+
+    def blocking_force_per_moment(self, span_scale) -> np.ndarray:
+        """Plate force over moment ``F / M = a_M c / (a_out + a_in c)`` (module doc), with
+        ``c`` the span's compliance relative to rest (:attr:`Lumen.span_compliance_scale`)."""
+        c = np.asarray(span_scale, float)
+        a_m = self.tip_deflection_per_moment_m_per_Nm
+        return (
+            a_m
+            * c
+            / (self.tip_compliance_outside_m_per_N + self.tip_compliance_in_span_m_per_N * c)
+        )
+
+    def blocked_rotation_ratio(self, span_scale) -> np.ndarray:
+        """The span's rotation with the tip on the plate over its free rotation (module doc);
+        1/4 for a uniform beam loaded over its whole length."""
+        c = np.asarray(span_scale, float)
+        a_m = self.tip_deflection_per_moment_m_per_Nm
+        a11 = self.tip_compliance_outside_m_per_N + self.tip_compliance_in_span_m_per_N * c
+        return 1.0 - a_m**2 * c / (a11 * self.chamber_span_m / self.chamber_EI_Nm2)
 
     def to_dict(self) -> dict:
         return {
@@ -197,6 +239,10 @@ class ChamberModel:
             "chamber_EI_Nm2": self.chamber_EI_Nm2,
             "chamber_EA_N": self.chamber_EA_N,
             "wall_modulus_pa": self.wall_modulus_pa,
+            "actuation_EI_Nm2": self.actuation_EI_Nm2,
+            "tip_deflection_per_moment_m_per_Nm": self.tip_deflection_per_moment_m_per_Nm,
+            "tip_compliance_in_span_m_per_N": self.tip_compliance_in_span_m_per_N,
+            "tip_compliance_outside_m_per_N": self.tip_compliance_outside_m_per_N,
         }
 
 
@@ -301,12 +347,24 @@ def chamber_model(actuator: Actuator, side: str = "agonist") -> ChamberModel:
             "and wall",
             parameter=f"{actuator.morphology}.channel_width",
         )
-    # the chamber's span: the stations its cross-section is in (for the ring stiffening)
+    # the chamber's span: from the first to the last station its cross-section is in; the
+    # moment acts there and the ring stiffening too
     width = sections.station_width_m()
-    inside = sections.chamber_area_m2[side] > 0
+    stations = np.nonzero(sections.chamber_area_m2[side] > 0)[0]
+    inside = np.zeros(width.shape, dtype=bool)
+    inside[stations[0] : stations[-1] + 1] = True
     span = float(np.sum(width[inside]))
     ei_c = span / float(np.sum(width[inside] / sections.EI_Nm2[inside]))
     ea_c = float(np.mean(sections.EA_N[inside]))
+    # clamped beam, unit loads (module doc, Blocking): tip deflection per span moment and per
+    # tip force, split into the span and the rest
+    # (Timoshenko: the tip force also shears the short, thick body, GA as in analysis.fem)
+    arm = sections.length_m - sections.x_m
+    flex = width / sections.EI_Nm2
+    shear = width / (SHEAR_CORRECTION * SHEAR_MODULUS_RATIO * sections.EA_N)
+    a_m = float(np.sum((arm * flex)[inside]))
+    a_in = float(np.sum((arm**2 * flex + shear)[inside]))
+    a_out = float(np.sum((arm**2 * flex + shear)[~inside]))
     area = sections.end_wall_area_m2(side)
     gain = abs(sections.actuation_gain_Nm_per_Pa(side))
     return ChamberModel(
@@ -328,6 +386,9 @@ def chamber_model(actuator: Actuator, side: str = "agonist") -> ChamberModel:
         chamber_EI_Nm2=ei_c,
         chamber_EA_N=ea_c,
         wall_modulus_pa=float(get_material(tube.material).youngs_modulus_pa),
+        tip_deflection_per_moment_m_per_Nm=a_m,
+        tip_compliance_in_span_m_per_N=a_in,
+        tip_compliance_outside_m_per_N=a_out,
     )
 
 
@@ -341,6 +402,7 @@ class Lumen:
     lever_arm_m: np.ndarray
     gain_Nm_per_Pa: np.ndarray
     EI_Nm2: np.ndarray
+    span_compliance_scale: np.ndarray
 
 
 def lumen_mechanics(model: ChamberModel, diameter_m: np.ndarray, wall_m: np.ndarray) -> Lumen:
@@ -352,7 +414,7 @@ def lumen_mechanics(model: ChamberModel, diameter_m: np.ndarray, wall_m: np.ndar
     r = h / h0
     area = model.end_wall_area_m2 * (r**2 if model.tube_along_axis else r)
     y_c = model.lever_arm_m + model.chamber_depth_m / 2.0 * (r - 1.0)
-    ei = np.full(h.shape, model.EI_Nm2)
+    ei_c = np.full(h.shape, model.chamber_EI_Nm2)
     delta = np.zeros(h.shape)
     if model.tube_along_axis:
         a_w = math.pi * t0 * (h0 + t0)
@@ -364,10 +426,9 @@ def lumen_mechanics(model: ChamberModel, diameter_m: np.ndarray, wall_m: np.ndar
         )
         delta = model.wall_modulus_pa * a_w * (y_c - y0) / model.chamber_EA_N
         ei_c = model.chamber_EI_Nm2 + model.wall_modulus_pa * dj - model.chamber_EA_N * delta**2
-        L, Lc = model.length_m, model.chamber_span_m
-        ei = L / (L / model.EI_Nm2 - Lc / model.chamber_EI_Nm2 + Lc / ei_c)
     lever = y_c - delta
-    return Lumen(area, lever, area * lever, ei)
+    ei = model.length_m * ei_c / model.chamber_span_m
+    return Lumen(area, lever, area * lever, ei, model.chamber_EI_Nm2 / ei_c)
 
 
 # --------------------------------------------------------------------------------------------
@@ -470,10 +531,11 @@ def bending_curve(
     if limit_strain is not None and _cut(rows, "strain", limit_strain):
         stopped = "strain_limit"
     lumen = lumen_mechanics(model, rows["h"], rows["t"])
-    rows["area"], rows["lever"], rows["ei"] = (
+    rows["area"], rows["lever"], rows["ei"], rows["scale"] = (
         lumen.end_wall_area_m2,
         lumen.lever_arm_m,
         lumen.EI_Nm2,
+        lumen.span_compliance_scale,
     )
     rows["moment"] = rows["p"] * lumen.gain_Nm_per_Pa
     rows["angle"] = rows["moment"] * model.length_m / rows["ei"]
@@ -492,8 +554,9 @@ def bending_curve(
         moment_Nm=moment,
         angle_rad=angle,
         chamber_volume_m3=wall + _bend_volume(p, moment, angle),
-        blocked_chamber_volume_m3=wall + _bend_volume(p, moment, BLOCKED_TIP_ROTATION * angle),
-        blocking_force_n=BLOCKING_FORCE_FACTOR * moment / model.length_m,
+        blocked_chamber_volume_m3=wall
+        + _bend_volume(p, moment, model.blocked_rotation_ratio(rows["scale"]) * angle),
+        blocking_force_n=model.blocking_force_per_moment(rows["scale"]) * moment,
         stopped=stopped,
         end_wall_area_m2=rows["area"],
         lever_arm_m=rows["lever"],

@@ -13,11 +13,14 @@ over-predicts where the chamber balloons, e.g. the cylindrical segment, thesis 3
 gain is constant (linear in p, thesis 6.2.3 / Fig. 7-12); the moment is a follower load (it
 turns with the cross-section, automatic for a planar moment).
 
-The moment is applied at the tip. A moment that is uniform along the segment is statically
-equivalent to a tip moment plus the clamp's reaction, and it gives the constant curvature the
-thesis measures (3.2.2.4) and models (PCC, 6.2); a station-wise moment ``p A_c(x) e(x)`` would be
-zero between closed chambers (their pressure forces self-equilibrate) and cannot represent the
-ballooning of pleats and ribs that really bends these segments.
+The moment acts over the chamber span (``BeamModel.moment_elements``, from the sections: the
+elements from the first to the last station a chamber is in), as a couple of follower torques at
+the span's two ends; beyond the span the body is unloaded (:mod:`fabkit.analysis.bending`). A
+``BeamModel`` without a span (``uniform``) takes the moment at the tip, uniform along the beam.
+Inside the span the moment is uniform: it gives the constant curvature the thesis measures
+(3.2.2.4) and models (PCC, 6.2); a station-wise moment ``p A_c(x) e(x)`` would be zero between
+closed chambers (their pressure forces self-equilibrate) and cannot represent the ballooning of
+pleats and ribs that really bends these segments.
 
 Blocking force (Fig. 3-6, bottom row): a plate normal to the bending direction touches the tip;
 the tip's displacement along the bending direction is constrained to zero (it may slide along
@@ -89,6 +92,9 @@ class BeamModel:
     rotary_inertia_kg_m: np.ndarray
     actuation_gain_Nm_per_Pa: float
     source: str = "uniform"
+    #: Element range ``(first, stop)`` the pressure moment acts over (the chamber span);
+    #: ``None``: the whole beam (a tip moment).
+    moment_elements: tuple[int, int] | None = None
 
     @property
     def elements(self) -> int:
@@ -150,6 +156,9 @@ class BeamModel:
 
         ga = SHEAR_CORRECTION * SHEAR_MODULUS_RATIO * sections.EA_N
         mu = mean(sections.mass_per_length_kg_m)
+        # the chamber span (analysis.bending): the elements its first and last stations fall in
+        inside = np.nonzero(sections.chamber_area_m2[side] > 0)[0] if side in sections.sides else []
+        span = (int(owner[inside[0]]), int(owner[inside[-1]]) + 1) if len(inside) else None
         depth = mean(2.0 * sections.half_depth_m)
         return cls(
             length_m=sections.length_m,
@@ -160,6 +169,7 @@ class BeamModel:
             rotary_inertia_kg_m=mu * depth**2 / 12.0,
             actuation_gain_Nm_per_Pa=sections.actuation_gain_Nm_per_Pa(side),
             source=f"sections of {sections.morphology} ({side})",
+            moment_elements=span,
         )
 
 
@@ -264,10 +274,18 @@ class _Model:
             m = mbs.AddMarker(ei.MarkerNodeCoordinate(nodeNumber=self.nodes[0], coordinate=c))
             mbs.AddObject(ei.CoordinateConstraint(markerNumbers=[m_ground, m]))
         tip = self.nodes[-1]
-        m_tip = mbs.AddMarker(ei.MarkerNodeRigid(nodeNumber=tip))
+        # the pressure couple: +M at the span's far end, -M at its near end (absorbed by the
+        # clamp when the span starts at the base)
+        first, stop = (0, n) if beam.moment_elements is None else beam.moment_elements
+        m_end = mbs.AddMarker(ei.MarkerNodeRigid(nodeNumber=self.nodes[stop]))
         self.moment_load = mbs.AddLoad(
-            ei.LoadTorqueVector(markerNumber=m_tip, loadVector=[0.0, 0.0, float(moment)])
+            ei.LoadTorqueVector(markerNumber=m_end, loadVector=[0.0, 0.0, float(moment)])
         )
+        if first > 0:
+            m_start = mbs.AddMarker(ei.MarkerNodeRigid(nodeNumber=self.nodes[first]))
+            mbs.AddLoad(
+                ei.LoadTorqueVector(markerNumber=m_start, loadVector=[0.0, 0.0, -float(moment)])
+            )
         gravity = [settings.gravity_axial, settings.gravity_bending, 0.0]
         if any(gravity):
             for body in self.bodies:

@@ -113,8 +113,10 @@ class LumenTable:
 
 @dataclass(frozen=True)
 class SegmentModel:
-    """One bidirectional segment in SI: length, bending stiffness, actuation gains
-    ``G = dM/dp`` and chamber volumes per side, and where the numbers came from."""
+    """One bidirectional segment in SI: length, bending stiffness of the actuation law (for a
+    generated segment ``L EI_c / L_c``: the chamber moment bends its span only, see
+    :mod:`fabkit.analysis.bending`), actuation gains ``G = dM/dp`` and chamber volumes per side,
+    and where the numbers came from."""
 
     length_m: float
     EI_Nm2: float
@@ -176,7 +178,7 @@ class SegmentModel:
             tables = (LumenTable.from_curve(curves[0]), LumenTable.from_curve(curves[1]))
         return cls(
             length_m=a.length_m,
-            EI_Nm2=a.EI_Nm2,
+            EI_Nm2=a.actuation_EI_Nm2,  # the moment bends the chamber span (analysis.bending)
             gain_agonist_Nm_per_Pa=a.gain_Nm_per_Pa,
             gain_antagonist_Nm_per_Pa=b.gain_Nm_per_Pa,
             volume_agonist_m3=a.chamber_volume_m3,

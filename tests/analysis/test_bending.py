@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -9,7 +10,6 @@ import pytest
 
 from fabkit.actuators import get_morphology
 from fabkit.analysis.bending import (
-    BLOCKED_TIP_ROTATION,
     bending_curve,
     chamber_model,
     hydraulic_diameter,
@@ -72,11 +72,12 @@ def test_lumen_law_end_wall_and_lever():
         lum = lumen_mechanics(m, r * h0, t0 / r)
         np.testing.assert_allclose(lum.end_wall_area_m2, m.end_wall_area_m2 * r**k)
         assert lum.gain_Nm_per_Pa[0] == pytest.approx(m.gain_Nm_per_Pa)
-        assert lum.EI_Nm2[0] == pytest.approx(m.EI_Nm2)
+        assert lum.EI_Nm2[0] == pytest.approx(m.actuation_EI_Nm2)
+        assert lum.span_compliance_scale[0] == pytest.approx(1.0)
         shift = m.chamber_depth_m / 2 * (r - 1)
         if k == 1:  # slot and pocket walls add no ring stiffness
             np.testing.assert_allclose(lum.lever_arm_m, m.lever_arm_m + shift)
-            np.testing.assert_allclose(lum.EI_Nm2, m.EI_Nm2)
+            np.testing.assert_allclose(lum.EI_Nm2, m.actuation_EI_Nm2)
         else:
             assert np.all(np.diff(lum.EI_Nm2) > 0) and np.all(np.diff(lum.lever_arm_m) > 0)
             assert np.all(lum.lever_arm_m <= m.lever_arm_m + shift + 1e-15)
@@ -97,7 +98,7 @@ def test_ring_stiffening_by_hand():
     delta = m.wall_modulus_pa * a_w * (y1 - y0) / m.chamber_EA_N
     ei_c = m.chamber_EI_Nm2 + m.wall_modulus_pa * dj - m.chamber_EA_N * delta**2
     L, lc = m.length_m, m.chamber_span_m
-    ei = L / (L / m.EI_Nm2 - lc / m.chamber_EI_Nm2 + lc / ei_c)
+    ei = L * ei_c / lc  # the span's rotation M L_c / EI_c(p), written as M L / EI
     lum = lumen_mechanics(m, np.array([h]), np.array([t]))
     assert lum.EI_Nm2[0] == pytest.approx(ei)
     assert lum.lever_arm_m[0] == pytest.approx(y1 - delta)
@@ -113,7 +114,10 @@ def test_curve_invariants(models, name):
     assert np.all(c.blocked_chamber_volume_m3 <= c.chamber_volume_m3 + 1e-18)
     # exact follower-moment arc with the current EI, and the linear blocked beam
     np.testing.assert_allclose(c.angle_rad, c.moment_Nm * m.length_m / c.EI_Nm2, rtol=1e-5)
-    np.testing.assert_allclose(c.blocking_force_n, 1.5 * c.moment_Nm / m.length_m)
+    scale = m.actuation_EI_Nm2 / c.EI_Nm2  # the span's compliance over its rest value
+    np.testing.assert_allclose(
+        c.blocking_force_n, m.blocking_force_per_moment(scale) * c.moment_Nm, rtol=1e-12
+    )
     # the moment is p times the CURRENT lumen's gain: never below the rest law, equal at p -> 0
     # (the last row is interpolated onto the limit: the product holds there to second order)
     law = c.pressure_pa * c.end_wall_area_m2 * c.lever_arm_m
@@ -121,7 +125,7 @@ def test_curve_invariants(models, name):
     assert c.moment_Nm[-1] == pytest.approx(law[-1], rel=1e-3)
     assert np.all(c.moment_Nm >= m.gain_Nm_per_Pa * c.pressure_pa * (1 - 1e-12))
     assert c.moment_Nm[1] / c.pressure_pa[1] == pytest.approx(m.gain_Nm_per_Pa, rel=0.02)
-    assert np.all(c.EI_Nm2 >= m.EI_Nm2 * (1 - 1e-12))
+    assert np.all(c.EI_Nm2 >= m.actuation_EI_Nm2 * (1 - 1e-12))
     assert np.all(np.diff(c.angle_rad) > 0)
     assert c.stopped in {"p_max", "max_angle", "instability", "rupture", "strain_limit"}
 
@@ -136,7 +140,8 @@ def test_bending_volume_is_the_work_conjugate_of_the_moment(models, name):
     work_beam = np.trapezoid(c.moment_Nm, c.angle_rad)
     assert work_fluid == pytest.approx(work_beam, rel=1e-9)
     if not m.tube_along_axis:  # constant EI: the stored bending energy EI theta^2 / (2 L)
-        assert work_beam == pytest.approx(m.EI_Nm2 * c.angle_rad[-1] ** 2 / (2 * m.length_m))
+        ei = m.actuation_EI_Nm2
+        assert work_beam == pytest.approx(ei * c.angle_rad[-1] ** 2 / (2 * m.length_m))
 
 
 def test_wall_ballooning_is_the_thick_tube(models):
@@ -190,5 +195,58 @@ def test_blocking_force_matches_the_large_deflection_beam(models):
     # and the free arc angle: exact for a follower moment
     free = bend(beam, c.pressure_pa[-1:], moments_Nm=c.moment_Nm[-1:])
     assert free.angle_rad[0] == pytest.approx(c.angle_rad[-1], rel=0.02)
-    assert 0 < BLOCKED_TIP_ROTATION < 1
     assert math.isfinite(fem.blocking_force_N[0])
+
+
+def test_blocking_of_a_uniform_beam_loaded_over_its_length(models):
+    """Classical clamped beam, tip moment and plate force: F = 3M/(2L), the tip turns by 1/4."""
+    L, ei = 0.05, 2e-3
+    m = dataclasses.replace(
+        models["pleated"],
+        length_m=L,
+        chamber_span_m=L,
+        chamber_EI_Nm2=ei,
+        tip_deflection_per_moment_m_per_Nm=L**2 / (2 * ei),
+        tip_compliance_in_span_m_per_N=L**3 / (3 * ei),
+        tip_compliance_outside_m_per_N=0.0,
+    )
+    assert m.blocking_force_per_moment(1.0) == pytest.approx(1.5 / L)
+    assert m.blocked_rotation_ratio(1.0) == pytest.approx(0.25)
+    # a stiffer span (c < 1) with nothing outside it: the same force per moment
+    assert m.blocking_force_per_moment(0.5) == pytest.approx(1.5 / L)
+
+
+def test_moment_acts_over_the_chamber_span(models):
+    """The cylindrical channel (40 mm of the 61 mm body, from the base end) bends only its span:
+    the free angle per pressure is G L_c / EI_c, below G L / EI of a moment over the length; the
+    pleats span the whole segment."""
+    cyl, ple = models["cylindrical"], models["pleated"]
+    assert cyl.chamber_span_m < 0.7 * cyl.length_m
+    slope_span = cyl.gain_Nm_per_Pa * cyl.chamber_span_m / cyl.chamber_EI_Nm2
+    assert cyl.angle_per_pressure_rad_per_Pa == pytest.approx(slope_span)
+    assert cyl.angle_per_pressure_rad_per_Pa < cyl.gain_Nm_per_Pa * cyl.length_m / cyl.EI_Nm2
+    assert ple.chamber_span_m == pytest.approx(ple.length_m)
+    assert ple.actuation_EI_Nm2 == pytest.approx(ple.EI_Nm2)
+    # a span near the clamp holds the tip less than a moment over the whole length would
+    f_cyl = cyl.blocking_force_per_moment(1.0) * cyl.length_m
+    assert 0.5 < f_cyl < 1.5
+    assert 0.0 < cyl.blocked_rotation_ratio(1.0) < 1.0
+
+
+def test_span_moment_matches_the_fem_beam(models):
+    """The cylindrical channel's couple over its span in the Exudyn beam: the free tip angle is
+    M L_c / EI_c and the plate force M a_M / a_FF (small load, 32 elements)."""
+    act = _actuator("cylindrical")
+    beam = BeamModel.from_sections(section_properties(act), 32)
+    m = models["cylindrical"]
+    assert beam.moment_elements is not None and beam.moment_elements[1] < beam.elements
+    moment = np.array([1e-4])
+    free = bend(beam, np.zeros(1), moments_Nm=moment)
+    # element averaging moves the span ends by up to half an element: ~2 %
+    assert free.angle_rad[0] == pytest.approx(
+        moment[0] * m.chamber_span_m / m.chamber_EI_Nm2, rel=0.03
+    )
+    blocked = bend(beam, np.zeros(1), blocking=True, moments_Nm=moment)
+    assert blocked.blocking_force_N[0] == pytest.approx(
+        m.blocking_force_per_moment(1.0) * moment[0], rel=0.03
+    )

@@ -111,24 +111,11 @@ def test_equal_energy_cylindrical_bends_least_before_it_balloons(results):
     assert angles["cylindrical"] < 0.5 * min(angles["ribbed"], angles["pleated"])
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the pleated segment (Mold Star 15, its modulus a Gent estimate from Shore hardness) "
-    "bends less per joule than the ballooning cylindrical channel over the top ~10 % of the "
-    "shared energy range (above ~0.45 J); the cylindrical stays below the ribbed throughout",
-)
 def test_equal_energy_cylindrical_bends_least_everywhere(results):
+    """Thesis 3.2.2.4 (third observation, first half) over the whole shared energy range."""
     for e in _energies(results, "energy_j"):
         angles = {n: _at(r.energy_j, r.angle_rad, e) for n, r in results.items()}
         assert angles["cylindrical"] < min(angles["ribbed"], angles["pleated"])
-
-
-def test_equal_energy_cylindrical_bends_less_than_ribbed_everywhere(results):
-    """Thesis 3.2.2.4 (third observation, first half) against the ribbed segment over the whole
-    shared energy range."""
-    for e in _energies(results, "energy_j"):
-        angles = {n: _at(r.energy_j, r.angle_rad, e) for n, r in results.items()}
-        assert angles["cylindrical"] < angles["ribbed"]
 
 
 @pytest.mark.xfail(
