@@ -168,14 +168,52 @@ def lambda_tuning(static_gain: float, time_constant_s: float, closed_loop_s: flo
 class ConfigurationController:
     """CONFIGURATIONCONTROLLER() for ``n`` segments (module docstring). State: the integrator
     ``integral`` (n,) [rad s], output ``u`` (n,) [m], set-points ``setpoints`` (n, 2) [m],
-    piston positions ``pistons`` (n, 2) [m] and speeds ``velocity`` (n, 2) [m/s]."""
+    piston positions ``pistons`` (n, 2) [m] and speeds ``velocity`` (n, 2) [m/s].
 
-    def __init__(self, n: int, params: ConfigurationControllerParams | None = None) -> None:
+    The outer gains are ``params.kp`` and ``params.ki`` for every segment unless ``kp`` /
+    ``ki`` give one value per segment (``(n,)``, e.g. each segment's own calibrated gain,
+    within the bounds of the params' fields); ``self.kp`` and ``self.ki`` are the ``(n,)``
+    gains in use."""
+
+    def __init__(
+        self,
+        n: int,
+        params: ConfigurationControllerParams | None = None,
+        *,
+        kp=None,
+        ki=None,
+    ) -> None:
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise ValidationError(f"n = {n!r}: need at least one segment", parameter="n", value=n)
         self.n = n
         self.params = params if params is not None else ConfigurationControllerParams()
+        self.kp = self._gains("kp", kp)
+        self.ki = self._gains("ki", ki)
         self.reset()
+
+    def _gains(self, name: str, values) -> np.ndarray:
+        """``(n,)`` gains: the params' scalar, or ``values`` checked against its bounds."""
+        spec = ConfigurationControllerParams.specs()[name]
+        if values is None:
+            return np.full(self.n, float(getattr(self.params, name)))
+        v = np.asarray(values, dtype=float)
+        if v.ndim == 0:
+            v = np.full(self.n, float(v))
+        if v.shape != (self.n,) or not np.all(np.isfinite(v)):
+            raise ValidationError(
+                f"controller.{name}: expected one finite gain per segment ({self.n}), got "
+                f"{np.asarray(values).tolist()}",
+                parameter=f"controller.{name}",
+            )
+        bad = (v < spec.lo) | (v > spec.hi)
+        if np.any(bad):
+            raise ValidationError(
+                f"controller.{name}[{int(np.argmax(bad))}] = {v[bad][0]:g} {spec.unit}: must lie "
+                f"in {spec.lo:g}..{spec.hi:g} {spec.unit}",
+                parameter=f"controller.{name}",
+                value=float(v[bad][0]),
+            )
+        return v
 
     def reset(self) -> None:
         """Integrator empty, pistons at rest at the pre-load."""
@@ -190,25 +228,29 @@ class ConfigurationController:
     def outer_step(self, q_ref, q_meas) -> np.ndarray:
         """One 20 Hz PI update on ``e = q_ref - q_meas``; returns the set-points ``(n, 2)``."""
         p = self.params
+        kp, ki = self.kp, self.ki
         e = np.broadcast_to(np.asarray(q_ref, float), (self.n,)) - np.asarray(q_meas, float)
         dt = 1.0 / p.outer_rate_hz
         lim = p.displacement_limit_m
         candidate = self.integral + e * dt
         if p.anti_windup == "conditional":
             # integrate unless the output is saturated and e pushes further into saturation
-            trial = p.kp * e + p.ki * candidate
+            trial = kp * e + ki * candidate
             winding = (np.abs(trial) > lim) & (np.sign(e) == np.sign(trial))
             self.integral = np.where(winding, self.integral, candidate)
-        elif p.anti_windup == "back-calculation" and p.ki > 0:
+        elif p.anti_windup == "back-calculation" and np.any(ki > 0):
             # the previous step's saturation excess feeds back with tracking time T_t = kp / ki
-            # (a pure I controller has no integral time; then T_t is one outer period)
-            tracking = p.kp / p.ki if p.kp > 0 else dt
-            raw_prev = p.kp * e + p.ki * self.integral
+            # (a pure I controller has no integral time; then T_t is one outer period);
+            # segments without integral action (ki = 0) integrate plainly
+            active = ki > 0
+            tracking = np.divide(kp, ki, out=np.full(self.n, dt), where=active & (kp > 0))
+            raw_prev = kp * e + ki * self.integral
             excess = np.clip(raw_prev, -lim, lim) - raw_prev
-            self.integral = candidate + excess / (p.ki * tracking) * dt
+            back = np.divide(excess, ki * tracking, out=np.zeros(self.n), where=active)
+            self.integral = candidate + back * dt
         else:
             self.integral = candidate
-        raw = p.kp * e + p.ki * self.integral
+        raw = kp * e + ki * self.integral
         self.u = np.clip(raw, -lim, lim)
         self.saturated = np.abs(raw) > lim
         self.setpoints = p.preload_m + np.stack([self.u, -self.u], axis=1)

@@ -3,13 +3,15 @@
 A rig file has the tables below (every key is optional unless marked; ``examples/hw.toml`` is
 a complete, commented example)::
 
-    [rig]      name, rate_hz (control loop, 50), emulate (false)
+    [rig]      name, rate_hz (control loop, 50), emulate (false),
+               plant ("quasistatic" | "mujoco": the simulated arm of the emulated rig)
     [arm]      morphology ("ribbed"), segments (6)   # what the emulated plant and mocap use
     [ports.NAME]  path (required; "emulated" = a JrkEmulator pty), baudrate (9600),
                   timeout_s (0.05), protocol ("pololu" | "compact")
     [[channels]]  name, port, device, segment (0-based), side ("agonist" | "antagonist"),
                   target_at_min, target_at_max (Jrk targets at 0 and 1000 ticks),
-                  lo, hi, max_rate, safe (ticks, ticks/s)
+                  limits ("auto", the default, or [lo, hi]) or lo, hi (numbers or "auto"),
+                  max_rate, safe (ticks, ticks/s)
     [mocap]    server ("127.0.0.1"), command_port (1510), multicast (unset: unicast),
                data_port (1511), natnet_version ("3.0"), hold_timeout_s, marker_sets
     [link]     enabled (true), host ("127.0.0.1"), port (0: ephemeral), max_age_s
@@ -20,8 +22,11 @@ a complete, commented example)::
 
 Without ``[[channels]]`` the rig gets two channels per segment on the first port (device
 numbers from 11, the Jrk default, upward) with the model-derived limits of
-:func:`fabkit.control.hw.hil.default_limits`. Unknown keys, wrong types and broken rules raise
-``ValidationError`` naming ``table.key``, the value and the rule.
+:func:`fabkit.control.hw.rig_setup.default_limits`. A channel whose limits are ``"auto"`` (or
+not given) gets the same derived limits when the rig is assembled
+(:func:`fabkit.control.hw.rig_setup.resolve_channels`); here they are ``None``. Unknown keys,
+wrong types and broken rules raise ``ValidationError`` naming ``table.key``, the value and the
+rule.
 """
 
 from __future__ import annotations
@@ -40,7 +45,9 @@ from .link import MAX_AGE_S
 from .mocap import DEFAULT_COMMAND_PORT, DEFAULT_DATA_PORT, HOLD_TIMEOUT_S, SUPPORTED_VERSION
 
 __all__ = [
+    "AUTO",
     "EMULATED",
+    "PLANTS",
     "ArmConfig",
     "ChannelConfig",
     "ControlConfig",
@@ -55,6 +62,10 @@ __all__ = [
 
 EMULATED = "emulated"
 SIDES = ("agonist", "antagonist")
+#: The simulated arms an emulated rig can drive (``rig_setup``/``arm_plants`` implement them).
+PLANTS = ("quasistatic", "mujoco")
+#: The value of ``limits``/``lo``/``hi`` that asks for the limits derived from the analysis.
+AUTO = "auto"
 #: Closed-loop time constant of the lambda tuning (s): a design choice of ~1.5 plant time
 #: constants (0.2 s, thesis 7.2.2.2), the value the controller tests use.
 LAMBDA_S = 0.3
@@ -141,7 +152,8 @@ class PortConfig:
 @dataclass(frozen=True)
 class ChannelConfig:
     """One piston: where its Jrk is, which segment side it drives, its calibration (Jrk
-    targets at 0 and 1000 ticks) and its safety limits in ticks."""
+    targets at 0 and 1000 ticks) and its safety limits in ticks (``None``: derived from the
+    analysis when the rig is assembled, ``rig_setup.resolve_channels``)."""
 
     name: str
     port: str
@@ -150,8 +162,8 @@ class ChannelConfig:
     side: str
     target_at_min: int = 0
     target_at_max: int = TARGET_MAX
-    lo: float = 0.0
-    hi: float = float(TICKS_MAX)
+    lo: float | None = 0.0
+    hi: float | None = float(TICKS_MAX)
     max_rate: float = 2000.0
     safe: float | None = None
 
@@ -204,6 +216,7 @@ class RigConfig:
     name: str = "rig"
     rate_hz: float = 50.0
     emulate: bool = False
+    plant: str = "quasistatic"
     arm: ArmConfig = field(default_factory=ArmConfig)
     ports: tuple[PortConfig, ...] = (PortConfig("jrk", EMULATED),)
     channels: tuple[ChannelConfig, ...] = ()
@@ -249,6 +262,39 @@ def _ports(data: object) -> tuple[PortConfig, ...]:
     return tuple(out)
 
 
+def _limit(t: _Table, key: str, where: str) -> float | None:
+    """One limit in ticks, or ``None`` for ``"auto"`` / not given."""
+    v = t.raw(key)
+    if v is None or v == AUTO:
+        return None
+    if isinstance(v, str):
+        raise _fail(f"{where}.{key}", v, f'must be a number of ticks or "{AUTO}"')
+    return t.number(key, None, lo=0, hi=TICKS_MAX)
+
+
+def _limits(t: _Table, i: int) -> tuple[float | None, float | None]:
+    """``limits = "auto" | [lo, hi]`` or the separate ``lo``/``hi`` keys (ticks); ``None``
+    where the limit is to be derived from the analysis."""
+    where = f"channels[{i}]"
+    limits = t.raw("limits")
+    if limits is None:
+        return _limit(t, "lo", where), _limit(t, "hi", where)
+    if "lo" in t.data or "hi" in t.data:
+        raise _fail(f"{where}.limits", limits, "give either limits or lo/hi, not both")
+    if limits == AUTO:
+        return None, None
+    if not (
+        isinstance(limits, list)
+        and len(limits) == 2
+        and all(isinstance(v, int | float) and not isinstance(v, bool) for v in limits)
+        and all(math.isfinite(v) and 0 <= v <= TICKS_MAX for v in limits)
+    ):
+        raise _fail(
+            f"{where}.limits", limits, f'must be "{AUTO}" or [lo, hi] in 0..{TICKS_MAX} ticks'
+        )
+    return float(limits[0]), float(limits[1])
+
+
 def _channels(data: object, ports: tuple[PortConfig, ...], segments: int):
     if data is None:
         return ()
@@ -266,6 +312,7 @@ def _channels(data: object, ports: tuple[PortConfig, ...], segments: int):
                 port,
                 f"names no [ports] table{did_you_mean(port, sorted(names))}",
             )
+        lo, hi = _limits(t, i)
         ch = ChannelConfig(
             name=name,
             port=port,
@@ -274,8 +321,8 @@ def _channels(data: object, ports: tuple[PortConfig, ...], segments: int):
             side=t.string("side", None, SIDES),
             target_at_min=t.number("target_at_min", 0, lo=0, hi=TARGET_MAX, integer=True),
             target_at_max=t.number("target_at_max", TARGET_MAX, lo=0, hi=TARGET_MAX, integer=True),
-            lo=t.number("lo", 0.0, lo=0, hi=TICKS_MAX),
-            hi=t.number("hi", float(TICKS_MAX), lo=0, hi=TICKS_MAX),
+            lo=lo,
+            hi=hi,
             max_rate=t.number("max_rate", 2000.0, positive=True),
             safe=t.number("safe", None, lo=0, hi=TICKS_MAX),
         )
@@ -289,12 +336,13 @@ def _channels(data: object, ports: tuple[PortConfig, ...], segments: int):
                 ch.target_at_max,
                 "must differ from target_at_min (the calibration must span a range)",
             )
-        if not ch.lo < ch.hi:
+        if ch.lo is not None and ch.hi is not None and not ch.lo < ch.hi:
             raise _fail(f"channels[{i}].hi", ch.hi, f"must be above lo = {ch.lo:g} ticks")
-        if ch.safe is not None and not ch.lo <= ch.safe <= ch.hi:
-            raise _fail(
-                f"channels[{i}].safe", ch.safe, f"must lie in lo..hi = {ch.lo:g}..{ch.hi:g}"
-            )
+        if ch.safe is not None and (
+            (ch.lo is not None and ch.safe < ch.lo) or (ch.hi is not None and ch.safe > ch.hi)
+        ):
+            span = "..".join(AUTO if v is None else f"{v:g}" for v in (ch.lo, ch.hi))
+            raise _fail(f"channels[{i}].safe", ch.safe, f"must lie in lo..hi = {span}")
         out.append(ch)
     seen_names, seen_dev, seen_side = set(), set(), set()
     for i, ch in enumerate(out):
@@ -345,6 +393,7 @@ def _build(data: dict[str, Any], source: str) -> RigConfig:
     name = rig.string("name", Path(source).stem if source != "<string>" else "rig")
     rate = rig.number("rate_hz", 50.0, positive=True, hi=1000.0)
     emulate = rig.boolean("emulate", False)
+    plant = rig.string("plant", "quasistatic", PLANTS)
     rig.done()
 
     arm_t = _Table(root.raw("arm", {}), "arm")
@@ -416,7 +465,7 @@ def _build(data: dict[str, Any], source: str) -> RigConfig:
     c.done()
     root.done()
     return RigConfig(
-        name, rate, emulate, arm, ports, channels, mocap, link, safety, control, source
+        name, rate, emulate, plant, arm, ports, channels, mocap, link, safety, control, source
     )
 
 

@@ -55,6 +55,7 @@ from .hil_tools import (
     default_channels,
     default_limits,
     probe,
+    resolve_channels,
 )
 from .link import (
     FLAG_FRESH,
@@ -83,7 +84,9 @@ __all__ = [
     "default_channels",
     "default_limits",
     "probe",
+    "resolve_channels",
     "run_hil",
+    "segment_gains",
 ]
 
 #: Reference frequency of the default sine reference (eq. 7.6), rad/s (the fig7-6 default).
@@ -92,14 +95,24 @@ REFERENCE_OMEGA = 1.0
 LINK_EPOCH_S = 3600.0
 
 
-def controller_for(config: RigConfig, setup: ArmSetup, channels) -> ConfigurationController:
-    """The cascaded PI with lambda-tuned gains (scalar gains: the mean calibrated gain)."""
-    gain = (
-        float(np.mean(config.control.static_gain_rad_per_m))
-        if config.control.static_gain_rad_per_m is not None
-        else setup.static_gain
+def segment_gains(config: RigConfig, setup: ArmSetup) -> tuple[np.ndarray, np.ndarray]:
+    """Per-segment PI gains ``(kp, ki)``, each ``(n,)``: lambda tuning on each segment's own
+    static gain (``[control] static_gain_rad_per_m``, from ``fabkit hw calibrate``; unset: the
+    model's gain on every segment) with the plant time constant."""
+    calibrated = config.control.static_gain_rad_per_m
+    gains = (
+        np.full(setup.n, setup.static_gain) if calibrated is None else np.asarray(calibrated, float)
     )
-    kp, ki = lambda_tuning(gain, setup.time_constant_s, config.control.lambda_s)
+    tuned = [lambda_tuning(float(g), setup.time_constant_s, config.control.lambda_s) for g in gains]
+    kp, ki = np.array(tuned).T
+    return kp, ki
+
+
+def controller_for(config: RigConfig, setup: ArmSetup, channels) -> ConfigurationController:
+    """The cascaded PI with lambda-tuned gains, one pair per segment (:func:`segment_gains`);
+    the params carry their means (for the record; the controller uses the arrays)."""
+    kp_seg, ki_seg = segment_gains(config, setup)
+    kp, ki = float(np.mean(kp_seg)), float(np.mean(ki_seg))
     pre = config.control.preload_fraction * setup.stroke_m
     room = min(pre, setup.stroke_m - pre)
     lo = float(from_ticks(max(c.lo for c in channels), setup.stroke_m))
@@ -114,7 +127,7 @@ def controller_for(config: RigConfig, setup: ArmSetup, channels) -> Configuratio
         preload_fraction=config.control.preload_fraction,
         displacement_limit_m=limit,
     )
-    return ConfigurationController(setup.n, params)
+    return ConfigurationController(setup.n, params, kp=kp_seg, ki=ki_seg)
 
 
 class JumpingClock:
@@ -202,11 +215,14 @@ def run_hil(
     faults: HilFaults | None = None,
     seed: int = 0,
     omega: float = REFERENCE_OMEGA,
+    plant: str | None = None,
 ) -> HilReport:
     """Run the curvature controller on the rig for ``duration_s`` wall-clock seconds.
 
-    Returns the report (module docstring; JSON-ready via ``to_dict()``); raises
-    ``HilAborted`` (a ``HardwareError`` carrying the report) when a serial port vanished.
+    ``plant`` picks the emulated arm (``"quasistatic"`` or ``"mujoco"``, ``arm_plants``;
+    default ``[rig] plant``). Returns the report (module docstring; JSON-ready via
+    ``to_dict()``); raises ``HilAborted`` (a ``HardwareError`` carrying the report) when a
+    serial port vanished.
     """
     if controller != "curvature":
         raise ValidationError(
@@ -222,7 +238,8 @@ def run_hil(
         )
     faults = faults or HilFaults()
     clock = JumpingClock(faults.clock_jumps)
-    with Rig(config, emulate=emulate, faults=faults, seed=seed, clock=clock) as rig:
+    kw = {"faults": faults, "seed": seed, "clock": clock, "plant": plant}
+    with Rig(config, emulate=emulate, **kw) as rig:
         return _run(rig, duration_s, faults, seed, omega)
 
 
@@ -302,7 +319,7 @@ def _run(rig: Rig, duration_s: float, faults: HilFaults, seed: int, omega: float
             log_ref.append(q_ref.copy())
             log_q.append(est.q.copy())
             if rig.world is not None:
-                log_true.append(rig.world.plant.q.copy())
+                log_true.append(rig.world.truth(est.frame_number))  # the estimate's frame
             if sender is None:
                 station.idle(clock())
     finally:
@@ -326,6 +343,7 @@ def _run(rig: Rig, duration_s: float, faults: HilFaults, seed: int, omega: float
     data: dict[str, Any] = {
         "rig": config.name,
         "emulated": rig.world is not None,
+        "plant": rig.world.plant.describe() if rig.world is not None else None,
         "controller": "curvature",
         "duration_s": elapsed,
         "rate_hz": config.rate_hz,
@@ -348,7 +366,9 @@ def _run(rig: Rig, duration_s: float, faults: HilFaults, seed: int, omega: float
             "out_of_order": mstats.out_of_order,
             "superseded": client.superseded,
             "timeouts": estimator.timeouts,
+            "keepalives": mstats.keepalives,
             "emulator_dropped": rig.world.natnet.stats.dropped if rig.world else None,
+            "emulator_expired": rig.world.natnet.stats.expired if rig.world else None,
         },
         "link": None
         if link_stats is None
@@ -374,7 +394,13 @@ def _run(rig: Rig, duration_s: float, faults: HilFaults, seed: int, omega: float
             else None,
         },
         "fault": station.fault,
-        "gains": {"kp": ctl.params.kp, "ki": ctl.params.ki, "static_gain": setup.static_gain},
+        "gains": {
+            "kp": ctl.kp.tolist(),
+            "ki": ctl.ki.tolist(),
+            "static_gain": setup.static_gain,
+            "calibrated": config.control.static_gain_rad_per_m is not None,
+        },
+        "limits_ticks": {c.name: [c.lo, c.hi] for c in rig.channels},
     }
     report = HilReport(data)
     if station.fault is not None:

@@ -1,21 +1,22 @@
 """The rig a hardware-in-the-loop run drives, assembled, and the bench tools on it (7.2.2).
 
 ``Rig`` assembles everything one session needs, emulated or real: the arm's segment physics and
-safe excursion (``arm_setup``), the channels and their limits, the NatNet client, the serial
-transports and the ``MotorStation`` (safety layer + Jrk drivers, batched per serial line). In
-emulation (``EmulatedRig``) every device is replaced by one that speaks the real protocol:
+safe excursion (``rig_setup.arm_setup``), the channels and their limits (``"auto"`` limits
+derived by ``rig_setup.resolve_channels``), the NatNet client, the serial transports and the
+``MotorStation`` (safety layer + Jrk drivers, batched per serial line). In emulation
+(``EmulatedRig``) every device is replaced by one that speaks the real protocol:
 ``JrkEmulator`` on real pseudo-terminals and ``NatNetEmulator`` on loopback UDP, both attached
-to one simulated arm: each mocap period the world reads the emulated Jrk feedback, converts it
-to piston positions through the channel calibrations, advances the quasi-static pneumatic plant
-(``sim.quasistatic``, whose inputs are piston positions) and publishes the marker groups of the
-PCC forward kinematics (``pcc``). The bench tools use the rig outside the control loop:
+to one simulated arm (``arm_plants``: the quasi-static pneumatic plant or the MuJoCo chain
+driven through the actuation map 7.9, chosen by ``[rig] plant`` or ``plant=``): each mocap
+period the world reads the emulated Jrk feedback, converts it to piston positions through the
+channel calibrations, advances the arm and publishes the marker groups of its segment-end
+poses. The bench tools use the rig outside the control loop:
 ``probe`` reads every Jrk and one mocap frame, ``calibrate`` measures the static gains of
 Fig. 7-12. The closed-loop run itself is ``hil.run_hil``, which imports this module.
 """
 
 from __future__ import annotations
 
-import functools
 import logging
 import math
 import time
@@ -28,12 +29,10 @@ import numpy as np
 from fabkit.errors import HardwareError, ValidationError
 
 from ..controllers import MAX_PISTON_SPEED_M_S, from_ticks, to_ticks
-from ..pcc import forward_kinematics
-from .config import SIDES, ChannelConfig, RigConfig
+from .arm_plants import make_arm
+from .config import SIDES, RigConfig
 from .emulator import JrkEmulator
 from .jrk import (
-    DEFAULT_DEVICE_NUMBER,
-    TICKS_MAX,
     Calibration,
     Jrk,
     PortClosedError,
@@ -45,6 +44,7 @@ from .link import FLAG_FRESH, FLAG_TIMED_OUT
 from .mocap import NatNetClient
 from .mocap_frames import ArmMarkers, ConfigurationEstimator
 from .natnet_emulator import NatNetEmulator
+from .rig_setup import ArmSetup, arm_setup, default_channels, default_limits, resolve_channels
 from .safety import ChannelLimits, SafetyConfig, SafetyLayer
 
 __all__ = [
@@ -60,6 +60,7 @@ __all__ = [
     "default_channels",
     "default_limits",
     "probe",
+    "resolve_channels",
 ]
 
 log = logging.getLogger(__name__)
@@ -69,106 +70,9 @@ START_TIMEOUT_S = 2.0
 #: Allowed skew (s) between reading the control clock and the real clock in the motor
 #: station's independent rate check (two consecutive clock reads are microseconds apart).
 CLOCK_SKEW_S = 1e-4
-
-
-@dataclass(frozen=True)
-class ArmSetup:
-    """The arm as the rig sees it: the segment model of the quasi-static plant, lengths [m],
-    stroke [m], the controller's static gain dq/du [rad/m] and time constant [s], and the
-    largest safe piston excursion [m] from the analysis (strain/rupture limit, 3.5)."""
-
-    segment: Any
-    n: int
-    lengths: tuple[float, ...]
-    stroke_m: float
-    static_gain: float
-    time_constant_s: float
-    safe_excursion_m: float
-    source: str
-
-
-#: Bisection steps for the safe excursion (the bracket shrinks to stroke / 2**40).
-_BISECT_STEPS = 40
-
-
-@functools.lru_cache(maxsize=8)
-def _segment_physics(morphology: str):
-    from fabkit.actuators import get_morphology
-    from fabkit.analysis.characterize import characterize
-
-    from ..sim.quasistatic import SegmentModel
-
-    morph = get_morphology(morphology)
-    actuator = morph.build(morph.params_class())
-    segment = SegmentModel.from_actuator(actuator)
-    limit = characterize(actuator)
-    return segment, float(limit.angle_rad[-1]), limit.stopped
-
-
-def arm_setup(config: RigConfig) -> ArmSetup:
-    """Segment physics of ``config.arm`` (generated design -> sections -> plant), the static
-    gain dq/du at the pre-load (central differences on the plant's equilibrium) and the safe
-    excursion: the largest differential placement ``u`` about the pre-load whose equilibrium
-    curvature stays within the bend at which ``analysis.characterize`` stops the fill (its
-    rupture or strain limit, thesis 3.5), found by bisection."""
-    from ..sim.quasistatic import QuasiStaticArmPlant
-
-    segment, q_limit, stopped = _segment_physics(config.arm.morphology)
-    plant = QuasiStaticArmPlant([segment])
-    x0 = config.control.preload_fraction * plant.stroke_m
-
-    def bend(u: float) -> float:
-        return float(plant.equilibrium(np.array([[x0 + u, x0 - u]]))[0])
-
-    du = 1e-5 * plant.stroke_m
-    gain = (bend(du) - bend(-du)) / (2 * du)
-    lo, hi = 0.0, min(x0, plant.stroke_m - x0)
-    if abs(bend(hi)) > q_limit:
-        for _ in range(_BISECT_STEPS):
-            mid = (lo + hi) / 2.0
-            lo, hi = (mid, hi) if abs(bend(mid)) <= q_limit else (lo, mid)
-    tau = config.control.time_constant_s or plant.params.time_constant_s
-    n = config.arm.segments
-    return ArmSetup(
-        segment,
-        n,
-        (segment.length_m,) * n,
-        plant.stroke_m,
-        gain,
-        tau,
-        lo,
-        f"{segment.source}; analysis.characterize({config.arm.morphology}): {stopped} at "
-        f"{q_limit:.3f} rad",
-    )
-
-
-def default_channels(config: RigConfig, setup: ArmSetup) -> tuple[ChannelConfig, ...]:
-    """Two channels per segment on the first port, devices 11, 12, ... (the Jrk default
-    number upward), limits ``pre-load -/+ safe excursion`` in ticks."""
-    lo, hi = default_limits(config, setup)
-    port = config.ports[0].name
-    out = []
-    for s in range(setup.n):
-        for k, side in enumerate(SIDES):
-            out.append(
-                ChannelConfig(
-                    f"s{s}{side[:3]}",
-                    port,
-                    DEFAULT_DEVICE_NUMBER + 2 * s + k,
-                    s,
-                    side,
-                    lo=lo,
-                    hi=hi,
-                )
-            )
-    return tuple(out)
-
-
-def default_limits(config: RigConfig, setup: ArmSetup) -> tuple[float, float]:
-    """``pre-load -/+ safe excursion`` in ticks, within 0..1000."""
-    pre = float(to_ticks(config.control.preload_fraction * setup.stroke_m, setup.stroke_m))
-    d = float(to_ticks(setup.safe_excursion_m, setup.stroke_m))
-    return max(0.0, round(pre - d, 1)), min(float(TICKS_MAX), round(pre + d, 1))
+#: Frames of true curvature the emulated rig remembers (5 s at 50 Hz; the control loop reads
+#: the one behind its current estimate, at most the hold timeout old).
+TRUTH_FRAMES = 256
 
 
 @dataclass(frozen=True)
@@ -290,9 +194,8 @@ class EmulatedRig:
         data_port,
         faults: HilFaults,
         seed: int,
+        plant: str | None = None,
     ) -> None:
-        from ..sim.quasistatic import QuasiStaticArmPlant
-
         self.setup, self.channels = setup, tuple(channels)
         cal = [Calibration(c.name, c.target_at_min, c.target_at_max) for c in self.channels]
         self.calibrations = cal
@@ -310,7 +213,7 @@ class EmulatedRig:
             self.jrk[port] = JrkEmulator(
                 [c.device for c, _ in on_port], slew_rate=slew, initial_feedback=initial
             ).start()
-        self.plant = QuasiStaticArmPlant([setup.segment] * setup.n)
+        self.plant = make_arm(plant or config.plant, setup, config.control.preload_fraction)
         self._pistons = np.full((setup.n, 2), pre)
         self.markers = ArmMarkers(setup.lengths, names=config.mocap.marker_sets)
         self.natnet = NatNetEmulator(
@@ -322,6 +225,9 @@ class EmulatedRig:
             seed=seed,
         ).start()
         self._malformed_every = faults.malformed_every
+        # the true curvature behind each published frame, by frame number (a ring, written by
+        # the stream thread, read by the control loop: single list-slot stores are atomic)
+        self._truth: list[tuple[int, np.ndarray] | None] = [None] * TRUTH_FRAMES
         self._index = [(c.segment, SIDES.index(c.side)) for c in self.channels]
 
     def port_path(self, name: str) -> str:
@@ -333,13 +239,23 @@ class EmulatedRig:
         for ch, cal, (s, k) in zip(self.channels, self.calibrations, self._index, strict=True):
             fb = self.jrk[ch.port].state(ch.device).feedback
             out[s, k] = from_ticks(cal.to_ticks(fb), self.setup.stroke_m)
-        return np.clip(out, 0.0, self.plant.stroke_m)
+        return np.clip(out, 0.0, self.setup.stroke_m)
+
+    def truth(self, frame_number: int) -> np.ndarray:
+        """The arm's true curvature when frame ``frame_number`` was made (the current one if
+        that frame is unknown or too old)."""
+        entry = self._truth[frame_number % TRUTH_FRAMES]
+        if entry is not None and entry[0] == frame_number:
+            return entry[1]
+        return np.array(self.plant.q, float)
 
     def source(self, dt: float) -> np.ndarray:
-        self.plant.step(self.pistons(), dt)
+        poses = self.plant.step(self.pistons(), dt)
+        number = self.natnet.frame_number + 1  # the frame these poses are about to become
+        self._truth[number % TRUTH_FRAMES] = (number, np.array(self.plant.q, float))
         if self._malformed_every and self.natnet.frame_number % self._malformed_every == 0:
             self.natnet.inject(b"\x07\x00\xff\xff" + bytes(7))  # a truncated frame of data
-        return forward_kinematics(self.plant.q, self.setup.lengths)
+        return poses
 
     def stream(self, rate_hz: float) -> None:
         self.natnet.stream(self.source, rate_hz)
@@ -364,10 +280,11 @@ class Rig:
         faults: HilFaults,
         seed: int,
         clock: Callable[[], float],
+        plant: str | None = None,
     ) -> None:
         self.config, self.clock = config, clock
         self.setup = arm_setup(config)
-        self.channels = config.channels or default_channels(config, self.setup)
+        self.channels = resolve_channels(config, self.setup)
         self.world: EmulatedRig | None = None
         self.transports: dict[str, Any] = {}
         self.client: NatNetClient | None = None
@@ -388,6 +305,7 @@ class Rig:
                     data_port=data_port,
                     faults=faults,
                     seed=seed,
+                    plant=plant,
                 )
                 self.client.server = self.world.natnet.command_address
             else:
@@ -449,10 +367,13 @@ class Rig:
 # --- probe and calibrate -------------------------------------------------------------------
 
 
-def probe(config: RigConfig, *, emulate: bool = True, seed: int = 0) -> dict[str, Any]:
+def probe(
+    config: RigConfig, *, emulate: bool = True, seed: int = 0, plant: str | None = None
+) -> dict[str, Any]:
     """Read every channel's Jrk (feedback, target, error flags) and one mocap frame."""
     clock = time.monotonic
-    with Rig(config, emulate=emulate, faults=HilFaults(), seed=seed, clock=clock) as rig:
+    kw = {"faults": HilFaults(), "seed": seed, "clock": clock, "plant": plant}
+    with Rig(config, emulate=emulate, **kw) as rig:
         channels = []
         for ch in rig.channels:
             drv = Jrk(rig.transports[ch.port], ch.device)
@@ -483,6 +404,7 @@ def probe(config: RigConfig, *, emulate: bool = True, seed: int = 0) -> dict[str
         return {
             "rig": config.name,
             "emulated": rig.world is not None,
+            "plant": rig.world.plant.name if rig.world is not None else None,
             "channels": channels,
             "mocap": {
                 "server": info.name,
@@ -504,6 +426,7 @@ def calibrate(
     levels: int = 5,
     settle_s: float = 1.0,
     seed: int = 0,
+    plant: str | None = None,
 ) -> dict[str, Any]:
     """Static gains per segment (7.2.2.2, Fig. 7-12): step the differential placement ``u``
     through ``levels`` values within the limits on every segment at once, let it settle, read
@@ -518,7 +441,8 @@ def calibrate(
             f"settle = {settle_s!r} s: must be in (0, 60]", parameter="--settle", value=settle_s
         )
     clock = time.monotonic
-    with Rig(config, emulate=emulate, faults=HilFaults(), seed=seed, clock=clock) as rig:
+    kw = {"faults": HilFaults(), "seed": seed, "clock": clock, "plant": plant}
+    with Rig(config, emulate=emulate, **kw) as rig:
         setup = rig.setup
         rig.client.connect(timeout=START_TIMEOUT_S)
         if rig.world is not None:
@@ -558,6 +482,7 @@ def calibrate(
         return {
             "rig": config.name,
             "emulated": rig.world is not None,
+            "plant": rig.world.plant.name if rig.world is not None else None,
             "levels_ticks": du.tolist(),
             "q_rad": q.tolist(),
             "static_gain_rad_per_m": coef[0].tolist(),

@@ -28,12 +28,17 @@ answers with another major version is refused with ``UnsupportedVersionError``.
 
 Transport: multicast (Motive's default: group 239.255.42.99, data port 1511) or unicast, where
 the server streams to the address that sent NAT_CONNECT to its command port (1510), so the
-client's command socket is also its data socket.
+client's command socket is also its data socket. A unicast client must tell the server it is
+still there: NatNet 3.x unicast clients send NAT_KEEPALIVE (10, no payload, no reply) to the
+command port, and the server stops streaming to a client it no longer hears from. The client
+sends one every ``keepalive_period_s`` (:data:`KEEPALIVE_PERIOD_S`, 1 s) from ``receive``,
+which the control loop calls every frame, so no thread is needed.
 """
 
 from __future__ import annotations
 
 import logging
+import math
 import select
 import socket
 import struct
@@ -63,10 +68,12 @@ __all__ = [
     "DEFAULT_DATA_PORT",
     "DEFAULT_MULTICAST_GROUP",
     "HOLD_TIMEOUT_S",
+    "KEEPALIVE_PERIOD_S",
     "LENGTH_TOL",
     "MIN_MARKERS",
     "NAT_CONNECT",
     "NAT_FRAMEOFDATA",
+    "NAT_KEEPALIVE",
     "NAT_SERVERINFO",
     "RESIDUAL_TOL_M",
     "SUPPORTED_VERSION",
@@ -96,6 +103,10 @@ log = logging.getLogger(__name__)
 NAT_CONNECT = 0
 NAT_SERVERINFO = 1
 NAT_FRAMEOFDATA = 7
+NAT_KEEPALIVE = 10
+#: Period of the unicast keep-alives (s). NatNet defines the message, not its period; 1 s is
+#: our choice: a few messages within any server timeout of seconds, negligible traffic.
+KEEPALIVE_PERIOD_S = 1.0
 DEFAULT_COMMAND_PORT = 1510  # Motive's default command port
 DEFAULT_DATA_PORT = 1511  # Motive's default data port
 DEFAULT_MULTICAST_GROUP = "239.255.42.99"  # Motive's default multicast group
@@ -331,7 +342,7 @@ def packet(message: int, payload: bytes) -> bytes:
 @dataclass
 class ClientStats:
     """Counters of one client: packets, frames, malformed packets, frames lost (gaps in the
-    frame numbers), stale or repeated frames, other messages."""
+    frame numbers), stale or repeated frames, other messages, keep-alives sent."""
 
     packets: int = 0
     frames: int = 0
@@ -339,6 +350,7 @@ class ClientStats:
     lost: int = 0
     out_of_order: int = 0
     other: int = 0
+    keepalives: int = 0
 
 
 @dataclass
@@ -349,7 +361,9 @@ class NatNetClient:
     ``server`` and the frames come back to it. With a multicast group the data socket binds
     ``data_port`` and joins the group on ``interface``. ``connect()`` checks the server's NatNet
     version (raising ``UnsupportedVersionError``); ``receive(timeout)`` returns the newest
-    frame that arrived (older ones waiting in the socket are counted as superseded, not lost).
+    frame that arrived (older ones waiting in the socket are counted as superseded, not lost)
+    and, once connected over unicast, sends NAT_KEEPALIVE every ``keepalive_period_s``
+    (``None``: never; multicast needs none).
     """
 
     server: tuple[str, int] = ("127.0.0.1", DEFAULT_COMMAND_PORT)
@@ -358,6 +372,7 @@ class NatNetClient:
     interface: str = "127.0.0.1"
     version: tuple[int, int] = SUPPORTED_VERSION
     stats: ClientStats = field(default_factory=ClientStats)
+    keepalive_period_s: float | None = KEEPALIVE_PERIOD_S
 
     def __post_init__(self) -> None:
         if tuple(self.version[:1]) != SUPPORTED_VERSION[:1]:
@@ -367,7 +382,14 @@ class NatNetClient:
                 parameter="mocap.natnet_version",
                 value=self.version,
             )
+        if self.keepalive_period_s is not None and not self.keepalive_period_s > 0:
+            raise ValidationError(
+                f"mocap.keepalive_period_s = {self.keepalive_period_s!r}: must be > 0 (s)",
+                parameter="mocap.keepalive_period_s",
+                value=self.keepalive_period_s,
+            )
         self.server_info: ServerInfo | None = None
+        self._last_keepalive = -math.inf
         self._last_number: int | None = None
         self.superseded = 0
         self._command = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -422,6 +444,7 @@ class NatNetClient:
                         hint="set Motive's streaming bitstream version to 3.x",
                     )
                 self.server_info = content
+                self._last_keepalive = time.monotonic()  # the connect says we are here
                 return content
             ready, _, _ = select.select([self._command], [], [], timeout)
         raise HardwareError(
@@ -450,8 +473,30 @@ class NatNetClient:
         self.stats.frames += 1
         return content
 
+    def keep_alive(self) -> None:
+        """Send NAT_KEEPALIVE to the server's command port (unicast liveness)."""
+        try:
+            self._command.sendto(packet(NAT_KEEPALIVE, b""), self.server)
+        except OSError as exc:
+            raise HardwareError(
+                f"motion-capture keep-alive to {self.server[0]}:{self.server[1]} failed: {exc}"
+            ) from exc
+        self._last_keepalive = time.monotonic()
+        self.stats.keepalives += 1
+
+    def _keep_alive_due(self) -> None:
+        if (
+            self.multicast is None
+            and self.keepalive_period_s is not None
+            and self.server_info is not None
+            and time.monotonic() - self._last_keepalive >= self.keepalive_period_s
+        ):
+            self.keep_alive()
+
     def receive(self, timeout: float) -> FrameOfData | None:
-        """Wait up to ``timeout`` s for frames; the newest valid one, or ``None``."""
+        """Wait up to ``timeout`` s for frames; the newest valid one, or ``None``. Sends the
+        unicast keep-alive when it is due."""
+        self._keep_alive_due()
         newest = None
         deadline = time.monotonic() + max(timeout, 0.0)
         while True:

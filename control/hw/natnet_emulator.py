@@ -3,7 +3,12 @@
 ``NatNetEmulator`` answers NAT_CONNECT on its command socket with NAT_SERVERINFO (registering
 the sender as a unicast subscriber) and sends NAT_FRAMEOFDATA packets, laid out as
 ``fabkit.control.hw.mocap`` documents, either to its unicast subscribers or to a multicast
-group. Each frame carries one marker set per segment end (``S0`` .. ``Sn``, four plate markers
+group. A unicast subscriber stays subscribed while it keeps talking: NAT_CONNECT or
+NAT_KEEPALIVE at least every ``keepalive_timeout_s`` (:data:`KEEPALIVE_TIMEOUT_S`, 3 s);
+after that silence the emulator stops streaming to it (counted in ``stats.expired``). A
+keep-alive from an address that is not (or no longer) subscribed subscribes it again: that
+convention, like the timeout, is ours (NatNet documents the message, not the server's
+policy). Each frame carries one marker set per segment end (``S0`` .. ``Sn``, four plate markers
 each), Motive's ``all`` marker set, one rigid body per group (pose of the plate) and the
 labeled markers.
 
@@ -43,6 +48,7 @@ from .mocap import (
     MAX_PACKET,
     NAT_CONNECT,
     NAT_FRAMEOFDATA,
+    NAT_KEEPALIVE,
     NAT_SERVERINFO,
     ArmMarkers,
     FrameOfData,
@@ -55,13 +61,22 @@ from .mocap import (
     parse_packet,
 )
 
-__all__ = ["EmulatorStats", "NatNetEmulator", "encode_frame", "pcc_source"]
+__all__ = [
+    "KEEPALIVE_TIMEOUT_S",
+    "EmulatorStats",
+    "NatNetEmulator",
+    "encode_frame",
+    "pcc_source",
+]
 
 log = logging.getLogger(__name__)
 
 _I32 = struct.Struct("<i")
 MARKER_SIZE_M = 0.0127  # 1/2 in reflective markers, a common OptiTrack size (illustrative)
 POLL_S = 0.005  # select() period of the command thread
+#: Silence (s) after which a unicast subscriber is dropped: three keep-alive periods of the
+#: client (``mocap.KEEPALIVE_PERIOD_S``, 1 s), so one or two lost keep-alives do no harm.
+KEEPALIVE_TIMEOUT_S = 3.0
 
 
 def _sets_bytes(sets: dict[str, np.ndarray]) -> bytes:
@@ -120,13 +135,16 @@ class EmulatorStats:
     occluded_markers: int = 0
     injected: int = 0
     connects: int = 0
+    keepalives: int = 0
+    expired: int = 0
 
 
 @dataclass
 class NatNetEmulator:
     """NatNet server on ``127.0.0.1`` (see the module docstring); ``command_address`` is what
     clients connect to. ``multicast`` names a group to stream to at ``data_port``; otherwise
-    frames go to every client that sent NAT_CONNECT."""
+    frames go to every client that sent NAT_CONNECT or NAT_KEEPALIVE within the last
+    ``keepalive_timeout_s`` (``None``: subscribers never expire). ``clock`` times it."""
 
     markers: ArmMarkers
     multicast: str | None = None
@@ -138,8 +156,19 @@ class NatNetEmulator:
     natnet_version: tuple[int, int, int, int] = (3, 0, 0, 0)
     interface: str = "127.0.0.1"
     stats: EmulatorStats = field(default_factory=EmulatorStats)
+    keepalive_timeout_s: float | None = KEEPALIVE_TIMEOUT_S
+    clock: Callable[[], float] = time.monotonic
 
     def __post_init__(self) -> None:
+        if self.keepalive_timeout_s is not None and not (
+            isinstance(self.keepalive_timeout_s, int | float) and self.keepalive_timeout_s > 0
+        ):
+            raise ValidationError(
+                f"natnet_emulator.keepalive_timeout_s = {self.keepalive_timeout_s!r}: must be "
+                "> 0 (s) or None",
+                parameter="natnet_emulator.keepalive_timeout_s",
+                value=self.keepalive_timeout_s,
+            )
         for name in ("loss", "occlusion"):
             v = getattr(self, name)
             if not (isinstance(v, int | float) and 0.0 <= v < 1.0):
@@ -162,7 +191,8 @@ class NatNetEmulator:
             )
         self._rng = np.random.default_rng(self.seed)
         self._lock = threading.Lock()
-        self._subscribers: list[tuple[str, int]] = []
+        # unicast destinations -> when last heard from (None: added by subscribe(), permanent)
+        self._subscribers: dict[tuple[str, int], float | None] = {}
         self._number = 0
         self._t0 = time.perf_counter()
         self._stop = threading.Event()
@@ -214,20 +244,39 @@ class NatNetEmulator:
                 )
                 with self._lock:
                     self.stats.connects += 1
-                    if self.multicast is None and addr not in self._subscribers:
-                        self._subscribers.append(addr)
+                    self._heard(addr)
                 self._command.sendto(reply, addr)
+            elif message == NAT_KEEPALIVE:
+                with self._lock:
+                    self.stats.keepalives += 1
+                    self._heard(addr)
+
+    def _heard(self, addr: tuple[str, int]) -> None:
+        """(Re)subscribe a unicast client that just spoke (call with the lock held)."""
+        if self.multicast is None and self._subscribers.get(addr, 0.0) is not None:
+            self._subscribers[addr] = self.clock()
 
     def subscribe(self, address: tuple[str, int]) -> None:
-        """Add a unicast destination without the handshake."""
+        """Add a unicast destination without the handshake (it never expires)."""
         with self._lock:
-            if address not in self._subscribers:
-                self._subscribers.append(address)
+            self._subscribers[address] = None
+
+    @property
+    def subscribers(self) -> list[tuple[str, int]]:
+        """The unicast destinations streamed to now (expired ones dropped)."""
+        return self._destinations() if self.multicast is None else []
 
     def _destinations(self) -> list[tuple[str, int]]:
         if self.multicast is not None:
             return [(self.multicast, self.data_port)]
         with self._lock:
+            if self.keepalive_timeout_s is not None:
+                now = self.clock()
+                for addr, heard in list(self._subscribers.items()):
+                    if heard is not None and now - heard > self.keepalive_timeout_s:
+                        del self._subscribers[addr]
+                        self.stats.expired += 1
+                        log.info("natnet emulator: %s:%d sent no keep-alive; dropped", *addr)
             return list(self._subscribers)
 
     # ---- frames --------------------------------------------------------------------------

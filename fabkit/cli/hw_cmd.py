@@ -16,6 +16,14 @@ config_option = click.option(
 emulate_option = click.option(
     "--emulate", is_flag=True, help="Replace every device by its emulator (pty / loopback)."
 )
+#: The emulated arms (fabkit.control.hw.config.PLANTS; listed here so --help stays instant).
+PLANT_CHOICES = ("quasistatic", "mujoco")
+plant_option = click.option(
+    "--plant",
+    type=click.Choice(PLANT_CHOICES),
+    default=None,
+    help="Simulated arm of the emulated rig [default: the config's [rig] plant, quasistatic].",
+)
 
 
 def _rig(config_path: str | None, emulate: bool):
@@ -42,8 +50,9 @@ def hw() -> None:
 @click.option("--duration", default="10s", show_default=True, help="Wall-clock run time.")
 @click.option("--seed", default=0, show_default=True, help="Seed of the emulators' faults.")
 @click.option("--mocap-loss", default=0.0, show_default=True, help="Emulated frame loss (0-1).")
+@plant_option
 @json_option
-def run(config_path, emulate, controller, duration, seed, mocap_loss, as_json) -> None:
+def run(config_path, emulate, controller, duration, seed, mocap_loss, plant, as_json) -> None:
     """Run the curvature controller on the rig; report loop rate, latency and safety."""
     from fabkit.control.hw.hil import HilAborted, HilFaults, run_hil
     from fabkit.units import parse_quantity
@@ -58,6 +67,7 @@ def run(config_path, emulate, controller, duration, seed, mocap_loss, as_json) -
             controller=controller,
             faults=faults,
             seed=seed,
+            plant=plant,
         ).to_dict()
     except HilAborted as exc:
         if as_json:
@@ -68,7 +78,15 @@ def run(config_path, emulate, controller, duration, seed, mocap_loss, as_json) -
         return
     lat, jit = report["latency_ms"], report["jitter_ms"]
     rows = [
-        ("rig", f"{report['rig']} ({'emulated' if report['emulated'] else 'hardware'})"),
+        (
+            "rig",
+            f"{report['rig']} "
+            + (
+                f"(emulated, {report['plant']['plant']} arm)"
+                if report["emulated"]
+                else "(hardware)"
+            ),
+        ),
         ("loop rate", f"{report['loop_rate_hz']:.1f} Hz (target {report['rate_hz']:g} Hz)"),
         ("latency", f"median {lat['median']:.3f} ms, p99 {lat['p99']:.3f} ms"),
         ("jitter", f"std {jit['std']:.3f} ms, p99 {jit['p99_abs_dev']:.3f} ms"),
@@ -88,13 +106,14 @@ def run(config_path, emulate, controller, duration, seed, mocap_loss, as_json) -
 @hw.command("probe")
 @config_option
 @emulate_option
+@plant_option
 @json_option
-def probe(config_path, emulate, as_json) -> None:
+def probe(config_path, emulate, plant, as_json) -> None:
     """Read every Jrk channel and one motion-capture frame."""
     from fabkit.control.hw.hil_tools import probe as probe_rig
 
     config, emulated = _rig(config_path, emulate)
-    result = probe_rig(config, emulate=emulated)
+    result = probe_rig(config, emulate=emulated, plant=plant)
     if as_json:
         emit_json(result)
         return
@@ -117,8 +136,9 @@ def probe(config_path, emulate, as_json) -> None:
 @emulate_option
 @click.option("--levels", default=5, show_default=True, help="Differential placements stepped.")
 @click.option("--settle", default="1s", show_default=True, help="Settling time per level.")
+@plant_option
 @json_option
-def calibrate(config_path, emulate, levels, settle, as_json) -> None:
+def calibrate(config_path, emulate, levels, settle, plant, as_json) -> None:
     """Fit each segment's static gain dq/du from steps and motion capture (Fig. 7-12)."""
     from fabkit.control.hw.hil_tools import calibrate as calibrate_rig
     from fabkit.units import parse_quantity
@@ -129,6 +149,7 @@ def calibrate(config_path, emulate, levels, settle, as_json) -> None:
         emulate=emulated,
         levels=levels,
         settle_s=parse_quantity(settle, "s", parameter="--settle"),
+        plant=plant,
     )
     if as_json:
         emit_json(result)

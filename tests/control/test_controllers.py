@@ -116,3 +116,38 @@ def test_params_rules():
         ConfigurationControllerParams(anti_windup="clamp")
     with pytest.raises(ValidationError):
         lambda_tuning(-1.0, 0.2, 0.3)
+
+
+def _outer_run(ctl, e_seq):
+    """Outputs ``u`` of ``ctl`` over a sequence of curvature errors (q_meas = 0)."""
+    return np.array([(ctl.outer_step(e, np.zeros(ctl.n)), ctl.u.copy())[1] for e in e_seq])
+
+
+@pytest.mark.parametrize("anti_windup", ["back-calculation", "conditional", "none"])
+def test_per_segment_gains_act_like_separate_controllers(anti_windup):
+    """Array gains: each segment behaves exactly like a one-segment controller with its own
+    scalar gains (including saturation and anti-windup); equal arrays equal the scalars."""
+    params = ConfigurationControllerParams(anti_windup=anti_windup, displacement_limit_m=0.004)
+    kp = np.array([0.002, 0.01, 0.0, 0.03])
+    ki = np.array([0.01, 0.0, 0.05, 0.2])
+    rng = np.random.default_rng(7)
+    errors = rng.uniform(-0.6, 0.6, (60, 4))  # big enough to saturate the stiff segments
+    vec = _outer_run(ConfigurationController(4, params, kp=kp, ki=ki), errors)
+    for j in range(4):
+        one = ConfigurationController(1, params.replace(kp=kp[j], ki=ki[j]))
+        np.testing.assert_array_equal(vec[:, j], _outer_run(one, errors[:, j : j + 1])[:, 0])
+    assert np.any(np.abs(vec) >= 0.004 - 1e-15)  # the saturated branch was exercised
+    same = ConfigurationController(4, params.replace(kp=0.01, ki=0.05), kp=[0.01] * 4, ki=0.05)
+    scalar = ConfigurationController(4, params.replace(kp=0.01, ki=0.05))
+    np.testing.assert_array_equal(_outer_run(same, errors), _outer_run(scalar, errors))
+
+
+def test_per_segment_gains_are_validated():
+    with pytest.raises(ValidationError, match=r"controller\.kp: expected one finite gain"):
+        ConfigurationController(3, kp=[0.01, 0.02])
+    with pytest.raises(ValidationError, match=r"controller\.ki\[1\] = -1.*must lie in 0\.\.100"):
+        ConfigurationController(2, ki=[0.1, -1.0])
+    with pytest.raises(ValidationError, match=r"controller\.kp: expected"):
+        ConfigurationController(2, kp=[0.01, np.nan])
+    ctl = ConfigurationController(2)
+    assert ctl.kp.tolist() == [0.01, 0.01] and ctl.ki.tolist() == [0.05, 0.05]  # the params'

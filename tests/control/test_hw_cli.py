@@ -29,7 +29,18 @@ def test_hw_run_json_reports_the_issue_fields():
 def test_hw_run_with_the_example_config_prints_a_table():
     res = invoke("hw", "run", "--config", str(EXAMPLE), "--emulate", "--duration", "1s")
     assert res.exit_code == 0, res.output
-    assert "six-segment arm (emulated)" in res.output and "latency" in res.output
+    assert "six-segment arm (emulated, quasistatic arm)" in res.output and "latency" in res.output
+
+
+def test_hw_run_on_the_mujoco_arm():
+    res = invoke("hw", "run", "--emulate", "--plant", "mujoco", "--duration", "1", "--json")
+    assert res.exit_code == 0, res.output
+    report = json.loads(res.output)
+    assert report["plant"]["plant"] == "mujoco" and report["plant"]["links"] == 60
+    assert report["limits_exceeded"] == 0 and report["safety"]["final_state"] == "ok"
+    assert 40 < report["loop_rate_hz"] < 60
+    res = invoke("hw", "run", "--plant", "pcc", "--duration", "1")
+    assert res.exit_code == 2 and "Traceback" not in res.output
 
 
 def test_hw_probe_json():

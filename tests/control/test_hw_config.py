@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from fabkit.control.hw.config import EMULATED, RigConfig, load_config, loads_config
+from fabkit.control.hw.rig_setup import arm_setup, default_limits, resolve_channels
 from fabkit.errors import ValidationError
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "hw.toml"
@@ -40,7 +41,48 @@ def test_the_example_rig_loads():
     }
     assert cfg.mocap.multicast == "239.255.42.99" and cfg.mocap.natnet_version == (3, 0)
     assert len(cfg.mocap.marker_sets) == 7
-    assert all(c.lo < c.safe < c.hi for c in cfg.channels)
+    assert cfg.plant == "quasistatic"
+    assert all(c.lo is None and c.hi is None for c in cfg.channels)  # limits = "auto"
+
+
+def test_the_example_rig_derives_its_limits_like_the_built_in_rig():
+    cfg = load_config(EXAMPLE)
+    setup = arm_setup(cfg)
+    lo, hi = default_limits(RigConfig(), arm_setup(RigConfig()))
+    resolved = resolve_channels(cfg, setup)
+    assert all((c.lo, c.hi) == (lo, hi) for c in resolved)
+    assert all(c.lo < c.safe < c.hi for c in resolved)
+    # the derived limits sit strictly inside the stroke, symmetric about the pre-load
+    assert 0 < lo < 500 < hi < 1000 and lo + hi == pytest.approx(1000, abs=0.2)
+
+
+@pytest.mark.parametrize(
+    ("fields", "expected"),
+    [
+        ({"limits": "auto"}, (None, None)),
+        ({}, (None, None)),  # omitted: auto
+        ({"limits": [380, 620]}, (380.0, 620.0)),
+        ({"lo": 300.0, "hi": 700.0}, (300.0, 700.0)),
+        ({"lo": "auto", "hi": 700.0}, (None, 700.0)),
+    ],
+)
+def test_limits_auto_or_explicit(fields, expected):
+    cfg = loads_config(rig(channels(**fields)))
+    ch = cfg.channels[0]
+    assert (ch.lo, ch.hi) == expected
+    resolved = resolve_channels(cfg, arm_setup(cfg))[0]
+    auto = default_limits(cfg, arm_setup(cfg))
+    assert resolved.lo == (auto[0] if expected[0] is None else expected[0])
+    assert resolved.hi == (auto[1] if expected[1] is None else expected[1])
+
+
+def test_a_derived_limit_that_empties_the_channel_is_an_error():
+    cfg = loads_config(rig(channels(lo=650.0)))  # hi auto (~620) falls below lo
+    with pytest.raises(ValidationError, match=r"channels\[0\]\.hi = [\d.]+: .*lo = 650.*'auto'"):
+        resolve_channels(cfg, arm_setup(cfg))
+    cfg = loads_config(rig(channels(safe=900.0)))
+    with pytest.raises(ValidationError, match=r"channels\[0\]\.safe = 900: must lie in lo\.\.hi"):
+        resolve_channels(cfg, arm_setup(cfg))
 
 
 def test_defaults_make_a_built_in_emulated_rig():
@@ -65,6 +107,7 @@ def test_a_full_channel_map_loads():
         ("[control]\nstatic_gain_rad_per_m = [1.0, 2.0]\n", r"one per segment"),
         ("[mocap]\nmarker_sets = ['a']\n", r"needs 7 names"),
         ("[link]\nenabled = 'yes'\n", r"link\.enabled = 'yes': must be true or false"),
+        ("[rig]\nplant = 'mujoko'\n", r"rig\.plant = 'mujoko'.*quasistatic, mujoco.*'mujoco'"),
         ("nonsense = [", r"not valid TOML"),
         ("[surprise]\n", r"hw\.surprise.*unknown key"),
     ],
@@ -86,6 +129,11 @@ def test_bad_values_name_the_key_the_value_and_the_rule(text, match):
         (channels(device=12), r"duplicate port and device"),
         (channels(segment=3), r"segment = 3: must be <= 0"),
         (channels(colour="red"), r"colour.*unknown key"),
+        (channels(limits="automatic"), r"limits = 'automatic': must be \"auto\" or \[lo, hi\]"),
+        (channels(limits=[1, 2, 3]), r"limits = \[1, 2, 3\]: must be"),
+        (channels(limits=[0, 1200]), r"limits = \[0, 1200\]: must be"),
+        (channels(limits="auto", lo=1.0), r"limits = 'auto': give either limits or lo/hi"),
+        (channels(lo="low"), r"lo = 'low': must be a number of ticks or \"auto\""),
         (channels().split("[[channels]]")[1].join(["[[channels]]", ""]), r"is not mapped"),
     ],
 )

@@ -13,9 +13,10 @@ import pathlib
 import numpy as np
 import pytest
 
+from fabkit.control.controllers import lambda_tuning
 from fabkit.control.hw import hil, hil_tools
-from fabkit.control.hw.config import LinkConfig, MocapConfig, RigConfig
-from fabkit.control.hw.hil import HilAborted, HilFaults, run_hil
+from fabkit.control.hw.config import ControlConfig, LinkConfig, MocapConfig, RigConfig
+from fabkit.control.hw.hil import HilAborted, HilFaults, controller_for, run_hil, segment_gains
 from fabkit.control.hw.hil_tools import (
     arm_setup,
     calibrate,
@@ -45,7 +46,39 @@ def test_nominal_run_tracks_and_reports():
     assert r["safe_state_events"] == [] and r["safety"]["final_state"] == "ok"
     assert r["tracking"]["estimate_error_rad"] < 1e-3  # mocap sees what the plant does
     assert r["link"]["accepted"] == r["link"]["sent"]
+    assert r["mocap"]["keepalives"] >= 1 and r["mocap"]["emulator_expired"] == 0  # unicast
     assert r["tracking"]["l2_rad"] < 0.26  # below the reference amplitude pi/12: it follows
+
+
+def test_the_mujoco_arm_runs_the_same_stack_and_tracks():
+    """The 60-link MuJoCo chain driven through the actuation map (7.9) behind the same Jrk
+    and NatNet emulators: same loop rate, same safety, and it follows the reference."""
+    r = run_hil(RIG, duration_s=2.0, plant="mujoco")
+    check_safety(r)
+    assert r["plant"]["plant"] == "mujoco" and r["plant"]["links"] == 60
+    assert r["plant"]["zeta_Nm_per_tick"] > 0
+    assert 40 < r["loop_rate_hz"] < 60 and r["safety"]["final_state"] == "ok"
+    assert r["fresh_updates"] >= 0.9 * r["updates"] and r["limit_violations"] == 0
+    assert r["tracking"]["estimate_error_rad"] < 1e-3  # markers of the MuJoCo link frames
+    assert r["tracking"]["l2_rad"] < 0.26  # below the reference amplitude pi/12
+
+
+def test_each_segment_gets_its_own_calibrated_gain():
+    gains = (200.0, 250.0, 270.0, 300.0, 350.0, 400.0)
+    cfg = dataclasses.replace(RIG, control=ControlConfig(static_gain_rad_per_m=gains))
+    setup = arm_setup(cfg)
+    kp, ki = segment_gains(cfg, setup)
+    for g, p_, i_ in zip(gains, kp, ki, strict=True):
+        assert (p_, i_) == lambda_tuning(g, setup.time_constant_s, cfg.control.lambda_s)
+    ctl = controller_for(cfg, setup, default_channels(cfg, setup))
+    np.testing.assert_array_equal(ctl.kp, kp)
+    np.testing.assert_array_equal(ctl.ki, ki)
+    # the same error moves each segment's piston in proportion to 1 / its gain
+    ctl.outer_step(np.full(6, 0.01), np.zeros(6))
+    np.testing.assert_allclose(ctl.u * np.array(gains), ctl.u[0] * gains[0], rtol=1e-12)
+    # uncalibrated: the model's gain on every segment
+    kp0, _ = segment_gains(RIG, arm_setup(RIG))
+    assert np.all(kp0 == kp0[0])
 
 
 def test_thirty_percent_mocap_loss_keeps_the_loop_going_on_held_estimates():
@@ -144,6 +177,19 @@ def test_calibrate_recovers_the_model_gain():
     np.testing.assert_allclose(gains, result["model_gain_rad_per_m"], rtol=0.2)
     assert min(result["r_squared"]) > 0.95
     assert max(result["tracking_error_ticks"].values()) < 5.0
+
+
+def test_calibrate_on_the_mujoco_arm_recovers_its_linear_gain():
+    """The chain is linear in the placement (tau = zeta l, q = tau / k): the fit is a straight
+    line through the origin whose slope is the quasi-static gain it was built from."""
+    result = calibrate(RIG, levels=3, settle_s=1.5, plant="mujoco")
+    assert result["plant"] == "mujoco"
+    gains = np.array(result["static_gain_rad_per_m"])
+    # the swing has not quite died out after 1.5 s (an underdamped mode): a few percent
+    np.testing.assert_allclose(gains, result["model_gain_rad_per_m"], rtol=0.1)
+    assert min(result["r_squared"]) > 0.99
+    swing = np.max(np.abs(result["q_rad"]))
+    assert max(abs(b) for b in result["offset_rad"]) < 0.1 * swing  # through the origin
 
 
 def test_the_rig_and_bench_tools_are_still_importable_from_hil():

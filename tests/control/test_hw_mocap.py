@@ -7,6 +7,7 @@ import contextlib
 import math
 import pathlib
 import struct
+import time
 
 import numpy as np
 import pytest
@@ -169,6 +170,71 @@ def test_multicast_frames_reach_a_client_that_joined_the_group():
             emu.publish(forward_kinematics(Q, LENGTHS))
             frame = client.receive(TIMEOUT_S)
             assert frame is not None and frame.number == 1
+            assert client.stats.keepalives == 0  # multicast needs no keep-alive
+
+
+def test_a_unicast_client_that_stops_its_keep_alives_stops_getting_frames():
+    """NAT_KEEPALIVE (10): the emulator drops a subscriber silent for longer than its timeout
+    and takes it back on its next keep-alive (the gap shows up as lost frames)."""
+    t = [0.0]  # the emulator's clock
+    poses = forward_kinematics(Q, LENGTHS)
+    with (
+        NatNetEmulator(MARKERS, keepalive_timeout_s=3.0, clock=lambda: t[0]) as emu,
+        NatNetClient(server=emu.command_address, keepalive_period_s=None) as client,
+    ):
+        client.connect(timeout=TIMEOUT_S)
+        for now in (0.0, 2.9):  # within the timeout of the connect: streamed
+            t[0] = now
+            emu.publish(poses)
+            assert client.receive(TIMEOUT_S) is not None
+        t[0] = 3.1
+        emu.publish(poses)
+        assert client.receive(0.2) is None
+        assert emu.stats.expired == 1 and emu.subscribers == []
+        client.keep_alive()
+        assert _until(lambda: emu.stats.keepalives == 1)
+        assert emu.subscribers == [client.address]
+        emu.publish(poses)
+        frame = client.receive(TIMEOUT_S)
+        assert frame is not None and frame.number == 4 and client.stats.lost == 1
+        assert client.stats.keepalives == 1
+
+
+@pytest.mark.parametrize("period", [0.05, None])
+def test_periodic_keep_alives_keep_the_stream_alive(period):
+    """The client sends keep-alives from receive(); without them the stream stops."""
+    with (
+        NatNetEmulator(MARKERS, keepalive_timeout_s=0.25) as emu,
+        NatNetClient(server=emu.command_address, keepalive_period_s=period) as client,
+    ):
+        client.connect(timeout=TIMEOUT_S)
+        emu.stream(pcc_source(LENGTHS, lambda t: Q), rate_hz=100)
+        start = time.monotonic()
+        late = 0  # frames received after twice the timeout
+        while time.monotonic() - start < 0.8:
+            if client.receive(0.02) is not None and time.monotonic() - start > 0.5:
+                late += 1
+        if period is None:
+            assert emu.stats.expired == 1 and late == 0 and client.stats.keepalives == 0
+        else:
+            assert emu.stats.expired == 0 and late > 10
+            assert client.stats.keepalives >= 8 and emu.stats.keepalives >= 8
+
+
+def test_keep_alive_settings_are_validated():
+    with pytest.raises(ValidationError, match="keepalive_period_s"):
+        NatNetClient(keepalive_period_s=0.0)
+    with pytest.raises(ValidationError, match="keepalive_timeout_s"):
+        NatNetEmulator(MARKERS, keepalive_timeout_s=-1.0)
+
+
+def _until(condition, timeout: float = TIMEOUT_S) -> bool:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if condition():
+            return True
+        time.sleep(0.002)
+    return condition()
 
 
 def test_injected_junk_is_counted_and_the_stream_goes_on():
