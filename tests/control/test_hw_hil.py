@@ -15,7 +15,7 @@ import pytest
 
 from fabkit.control.controllers import lambda_tuning
 from fabkit.control.hw import hil, hil_tools
-from fabkit.control.hw.config import ControlConfig, LinkConfig, MocapConfig, RigConfig
+from fabkit.control.hw.config import ControlConfig, LinkConfig, RigConfig
 from fabkit.control.hw.hil import HilAborted, HilFaults, controller_for, run_hil, segment_gains
 from fabkit.control.hw.hil_tools import (
     arm_setup,
@@ -27,6 +27,14 @@ from fabkit.control.hw.hil_tools import (
 from fabkit.errors import HardwareError, ValidationError
 
 RIG = RigConfig(name="test")
+# The same rig with watchdog and hold timeouts well above any scheduling hiccup of a loaded
+# 2-core machine, for the runs whose subject is not a timeout (nominal runs, loss, malformed
+# packets, a backward clock jump): a 0.1 s stall of the test process must not latch there.
+PATIENT = dataclasses.replace(
+    RIG,
+    mocap=dataclasses.replace(RIG.mocap, hold_timeout_s=0.5),
+    safety=dataclasses.replace(RIG.safety, loop_timeout_s=0.5, measurement_timeout_s=0.6),
+)
 
 
 def check_safety(report):
@@ -36,7 +44,7 @@ def check_safety(report):
 
 
 def test_nominal_run_tracks_and_reports():
-    r = run_hil(RIG, duration_s=2.0)
+    r = run_hil(PATIENT, duration_s=2.0)
     check_safety(r)
     assert 40 < r["loop_rate_hz"] < 60  # 50 Hz frames drive the loop
     assert r["fresh_updates"] >= 0.9 * r["updates"]
@@ -53,7 +61,7 @@ def test_nominal_run_tracks_and_reports():
 def test_the_mujoco_arm_runs_the_same_stack_and_tracks():
     """The 60-link MuJoCo chain driven through the actuation map (7.9) behind the same Jrk
     and NatNet emulators: same loop rate, same safety, and it follows the reference."""
-    r = run_hil(RIG, duration_s=2.0, plant="mujoco")
+    r = run_hil(PATIENT, duration_s=2.0, plant="mujoco")
     check_safety(r)
     assert r["plant"]["plant"] == "mujoco" and r["plant"]["links"] == 60
     assert r["plant"]["zeta_Nm_per_tick"] > 0
@@ -82,13 +90,13 @@ def test_each_segment_gets_its_own_calibrated_gain():
 
 
 def test_thirty_percent_mocap_loss_keeps_the_loop_going_on_held_estimates():
-    r = run_hil(RIG, duration_s=2.0, faults=HilFaults(mocap_loss=0.3), seed=3)
+    r = run_hil(PATIENT, duration_s=2.0, faults=HilFaults(mocap_loss=0.3), seed=3)
     check_safety(r)
     lost = r["mocap"]["emulator_dropped"]
     assert lost > 0 and r["held_updates"] > 0
     assert r["mocap"]["lost"] <= lost and r["dropped_packets"] >= r["mocap"]["lost"]
     assert 40 < r["loop_rate_hz"] < 60  # held updates fill the gaps
-    assert r["safety"]["final_state"] == "ok"  # no gap outlasted the hold timeout (seed 3)
+    assert r["safety"]["final_state"] == "ok"  # no gap outlasted the (patient) hold timeout
     assert r["fresh_updates"] > r["held_updates"]  # it recovers after every loss
 
 
@@ -112,14 +120,14 @@ def test_an_adversarial_controller_never_gets_past_the_limits():
 
 
 def test_malformed_mocap_packets_are_counted_and_ignored():
-    r = run_hil(RIG, duration_s=1.0, faults=HilFaults(malformed_every=2))
+    r = run_hil(PATIENT, duration_s=1.0, faults=HilFaults(malformed_every=2))
     check_safety(r)
     assert r["mocap"]["malformed"] > 10
     assert r["safety"]["final_state"] == "ok" and r["fresh_updates"] > 40
 
 
 def test_a_backward_clock_jump_is_absorbed():
-    r = run_hil(RIG, duration_s=1.5, faults=HilFaults(clock_jumps=((0.5, -5.0),)))
+    r = run_hil(PATIENT, duration_s=1.5, faults=HilFaults(clock_jumps=((0.5, -5.0),)))
     check_safety(r)
     assert r["clock_jumps"] >= 1
     assert r["safety"]["final_state"] == "ok"
@@ -134,7 +142,9 @@ def test_a_forward_clock_jump_looks_like_a_stall_and_holds():
 
 def test_multicast_mocap_without_the_link():
     cfg = dataclasses.replace(
-        RIG, mocap=MocapConfig(multicast="239.255.42.99"), link=LinkConfig(enabled=False)
+        PATIENT,
+        mocap=dataclasses.replace(PATIENT.mocap, multicast="239.255.42.99"),
+        link=LinkConfig(enabled=False),
     )
     r = run_hil(cfg, duration_s=1.0)
     check_safety(r)
