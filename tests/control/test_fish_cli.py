@@ -1,0 +1,68 @@
+"""``fabkit fish build|swim|depth``."""
+
+from __future__ import annotations
+
+import json
+
+import mujoco
+from click.testing import CliRunner
+
+from fabkit.cli.main import cli as main
+
+
+def run(*args):
+    return CliRunner().invoke(main, list(args), catch_exceptions=False)
+
+
+def test_build_writes_everything_and_refuses_to_overwrite(tmp_path):
+    out = tmp_path / "sofi"
+    r = run("fish", "build", "--out", str(out), "--json")
+    assert r.exit_code == 0, r.output
+    data = json.loads(r.output)
+    assert data["mold_checks_passed"]
+    for name in (
+        "manifest.json",
+        "sofi.xml",
+        "assembly.stl",
+        "tail/manifest.json",
+        "molds/manifest.json",
+        "assembly/ballast.stl",
+    ):
+        assert (out / name).is_file(), name
+    mujoco.MjModel.from_xml_path(str(out / "sofi.xml"))
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert abs(manifest["fish"]["net_buoyancy_n"]) < 1e-9
+    before = (out / "sofi.xml").read_bytes()
+    r = CliRunner().invoke(main, ["fish", "build", "--out", str(out)])
+    assert r.exit_code == 2 and "error:" in r.output
+    assert (out / "sofi.xml").read_bytes() == before
+    assert run("fish", "build", "--out", str(out), "--force").exit_code == 0
+
+
+def test_swim_json_and_plot(tmp_path):
+    png = tmp_path / "swim.png"
+    r = run("fish", "swim", "--duration", "4", "--yaw", "2", "--plot", str(png), "--json")
+    assert r.exit_code == 0, r.output
+    data = json.loads(r.output)
+    assert {"speed_m_s", "turn_radius_m", "real_time_factor"} <= set(data)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    r = run("fish", "swim", "--duration", "2")
+    assert r.exit_code == 0 and "speed" in r.output
+
+
+def test_bad_input_is_one_line():
+    r = CliRunner().invoke(main, ["fish", "swim", "--duration", "2", "--yaw", "5"])
+    assert r.exit_code == 2
+    r = CliRunner().invoke(main, ["fish", "swim", "--duration", "-1"])
+    assert r.exit_code == 2 and "error: duration" in r.output
+    r = CliRunner().invoke(main, ["fish", "depth", "--steps", "80"])
+    assert r.exit_code == 2 and "error:" in r.output
+
+
+def test_depth_steps(tmp_path):
+    r = run("fish", "depth", "--steps", "2.2", "--relay-duration", "40", "--json")
+    assert r.exit_code == 0, r.output
+    data = json.loads(r.output)
+    assert len(data["relay_tests"]) == 2
+    assert data["gains"]["kp_m_per_m"] > 0
+    assert data["steps"][0]["to_m"] == 2.2
