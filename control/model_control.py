@@ -320,9 +320,14 @@ class CartesianImpedanceController:
     """Eq. 6.35 for the tip, with ``K_C``, ``D_C`` ``(2, 2)`` [N/m, N s/m] and the tangential
     integral gain ``integral_gain`` I_ct [N/(m s)] of 6.6.
 
-    ``__call__(q, dq, x_d, dt, contact)`` returns ``tau``; ``contact`` is the
-    :class:`ContactInfo` while touching (the integral ``int n_par^T (x_d - x) dt`` accumulates
-    only then) or ``None``. ``x`` is the model's tip ``fk(q)``.
+    ``__call__(q, dq, x_d, dt, contact, touching=)`` returns ``tau``. ``contact`` is the
+    surface frame (:class:`ContactInfo`) the integral acts along, ``None`` for no integral
+    action (Algorithm 6.1's approach); ``touching`` says whether the tip touches now, and
+    ``int n_par^T (x_d - x) dt`` accumulates only then (default: ``contact is not None``).
+    Passing the last frame with ``touching=False`` while momentarily off the surface keeps the
+    accumulated term applied, frozen (conditional integration): dropping it at every lift-off
+    would turn a bouncing contact into a pulsed tangential force. ``x`` is the model's tip
+    ``fk(q)``.
     """
 
     def __init__(self, model: AugmentedModel, stiffness, damping, integral_gain: float = 0.0):
@@ -347,7 +352,15 @@ class CartesianImpedanceController:
         """``dJ/dt`` along ``dq`` (the model's analytic derivative)."""
         return self.model.J_dot(q, dq)
 
-    def __call__(self, q, dq, x_d, dt: float = 0.0, contact: ContactInfo | None = None):
+    def __call__(
+        self,
+        q,
+        dq,
+        x_d,
+        dt: float = 0.0,
+        contact: ContactInfo | None = None,
+        touching: bool | None = None,
+    ):
         m = self.model
         q, dq = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
         t = m.terms(q, dq)
@@ -376,7 +389,8 @@ class CartesianImpedanceController:
         )
         if contact is not None and self.integral_gain > 0.0:
             n_par = contact.parallel
-            self.integral += float(n_par @ err) * dt
+            if touching is None or touching:
+                self.integral += float(n_par @ err) * dt
             force = force + self.integral_gain * self.integral * n_par
         return J.T @ force + t.G
 

@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from .reproduce_physical import physical, plot_physical
+from .reproduce_physical import PHYSICAL_CONTROL_PERIOD_S, physical, plot_physical
 
 #: Thesis 7.2.1.2: identified per-segment stiffness [N m/rad] and damping [N m s/rad] ranges.
 THESIS_IDENTIFICATION = {
@@ -271,9 +271,19 @@ CONTACT_FORCE_N = 0.1
 #: Start curvature [rad] per segment: at q = 0 the tip Jacobian is singular (straight arm);
 #: the thesis does not give the start of these runs.
 SURFACE_START_RAD = 0.05
+#: Controller period [s] of the 7.2.1.5 runs: the thesis states none for the simulation; this is
+#: its loop period for (6.35) on the real arm (7.2.2.1, 0.0169 +- 0.0023 s). The choice matters
+#: (docs/reproductions.md): with the damping compensation of (6.35) a 10 ms loop leaves the tip
+#: bouncing off the stiff field (7.8) at ~8 Hz for mid-span targets, while a loop much faster
+#: than that is unstable on the 60-link chain even in free space, because Table 6.1's point
+#: masses put B's smallest eigenvalue ~100x below the chain's (measured: 1.6e-7 against
+#: 2.7e-5 kg m^2 at 0.05 rad per segment), so J^T J_B^+T D dq injects net negative damping.
+SURFACE_CONTROL_PERIOD_S = PHYSICAL_CONTROL_PERIOD_S
 #: MuJoCo step near the surface [s]. The chain's implicit joint damping (~6e4 N s/m at a link
-#: end) keeps the explicit field (2.5e4 N/m) stable at any of these steps; at 2e-4 s the tip
-#: after 8 s differed from 5e-5 s by about 1 mm and ran 3x faster (measured while choosing).
+#: end) keeps the explicit field (2.5e4 N/m) from diverging at any of these steps; at 2e-4 s the
+#: tip after 8 s differed from 5e-5 s by about 1 mm and ran 3x faster (measured while choosing).
+#: Coarser is not equivalent: at 1e-3 s the mid-span target (y = -0.5 m) bounced off the wall
+#: (touching 12 % of the samples after contact, against 96 % at 2e-4 s).
 SURFACE_CONTACT_STEP_S = 2e-4
 
 
@@ -281,7 +291,8 @@ def _surface_trial(
     target, controller: str, duration_s: float, dt: float, pid_gains, contact_step_s: float
 ) -> dict:
     """One target of 7.2.1.5 on the MuJoCo chain with the wall field; returns the final tip,
-    its error and the tip path."""
+    its error, when the wall was first touched, how steadily it was touched after that, and
+    the tip path."""
     from .model_control import (
         CartesianImpedanceController,
         ContactInfo,
@@ -308,8 +319,9 @@ def _surface_trial(
         )
     else:
         pid, inversion = SimcPid(*pid_gains), KinematicInversion(model, q0)
-    path, contact_at = [plant.tip()], None
-    for k in range(round(duration_s / dt)):
+    path, contact_at, touching = [plant.tip()], None, 0
+    steps = round(duration_s / dt)
+    for k in range(steps):
         q, dq, x = plant.q(), plant.dq(), plant.tip()  # x measured (motion capture in 7.2.2)
         force = plant.contact_force().sum(axis=0)
         contact = (
@@ -317,11 +329,15 @@ def _surface_trial(
         )
         if contact is not None and contact_at is None:
             contact_at = k * dt
+        touching += contact is not None
         x_d = planner(x, contact).x_d
         if controller == "impedance":
             # (6.35) with the measured tip: shift x_d by the model's kinematic error so that
-            # x_d' - fk(q) = x_d - x in the stiffness and integral terms
-            tau = ctrl(q, dq, x_d + ctrl.tip(q) - x, dt, contact)
+            # x_d' - fk(q) = x_d - x in the stiffness and integral terms. The integral of 6.6
+            # acts through the exploration (along the last surface frame) and integrates only
+            # while touching
+            frame = planner.last_contact if planner.phase == "explore" else None
+            tau = ctrl(q, dq, x_d + ctrl.tip(q) - x, dt, frame, touching=contact is not None)
         else:
             inversion.update(q, x, x_d, dt)
             tau = pid(k * dt, q, dq, inversion, dt)
@@ -333,6 +349,11 @@ def _surface_trial(
         "final_tip_m": tip.tolist(),
         "final_error_m": float(np.linalg.norm(tip - target)),
         "contact_at_s": contact_at,
+        # share of the samples after the first contact that touch the wall (a bouncing
+        # contact shows as a low share)
+        "touching_fraction": (
+            None if contact_at is None else touching / (steps - round(contact_at / dt))
+        ),
         "path_m": np.array(path),
     }
 
@@ -342,7 +363,7 @@ def surface_tracing(
     duration_s: float = 30.0,
     *,
     controllers=("impedance", "pid"),
-    dt: float = CONTROL_PERIOD_S,
+    dt: float = SURFACE_CONTROL_PERIOD_S,
     contact_step_s: float = SURFACE_CONTACT_STEP_S,
     workers: int = 1,
     keep_paths: bool = False,
@@ -373,6 +394,7 @@ def surface_tracing(
         "x0_m": list(SURFACE_X0_M),
         "delta_ct_m": SURFACE_DELTA_CT_M,
         "integral_gain_N_per_ms": SURFACE_INTEGRAL_GAIN,
+        "integral": "accumulates while touching, applied through the exploration (6.6)",
         "start_curvature_rad": SURFACE_START_RAD,
         "duration_s": float(duration_s),
         "control_period_s": float(dt),

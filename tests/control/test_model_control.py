@@ -275,3 +275,25 @@ def test_impedance_step_matches_the_explicit_formulas_6_35_to_6_38(model):
         + J.T @ (3.0 * (x_d - x) - 3.0 * (J @ dq))
     )
     np.testing.assert_allclose(ctrl(q, dq, x_d), expected, rtol=1e-7, atol=1e-9)
+
+
+def test_tangential_integral_of_6_6_integrates_only_while_touching(model):
+    """6.6: ``I_ct J^T n_par int n_par^T (x_d - x) dt``; off the surface (``touching=False``)
+    the accumulated term stays applied, frozen, along the last surface frame."""
+    q, dq, x_d = np.full(N, 0.15), np.zeros(N), np.array([0.3, -0.7])
+    wall = ContactInfo.from_normal([-1.0, 0.0])
+    ki, dt = 3.0, 0.01
+    ctrl = CartesianImpedanceController(model, 3.0, 3.0, ki)
+    free = CartesianImpedanceController(model, 3.0, 3.0, ki)(q, dq, x_d)  # no integral action
+    J = model.J(q)
+    x = forward_kinematics(q, model.lengths, model.base_angle)[-1, :2]
+    e_par = float(wall.parallel @ (x_d - x))
+    ctrl(q, dq, x_d, dt, wall)  # touching by default when a frame is given
+    assert ctrl.integral == pytest.approx(e_par * dt)
+    for _ in range(3):  # lifted off: frozen, still applied
+        tau = ctrl(q, dq, x_d, dt, wall, touching=False)
+    assert ctrl.integral == pytest.approx(e_par * dt)
+    np.testing.assert_allclose(tau - free, J.T @ (ki * e_par * dt * wall.parallel), atol=1e-12)
+    ctrl(q, dq, x_d, dt, wall, touching=True)
+    assert ctrl.integral == pytest.approx(2 * e_par * dt)
+    np.testing.assert_allclose(ctrl(q, dq, x_d, dt, None, touching=True), free)  # approach

@@ -65,6 +65,24 @@ def test_surface_tracing_reduced_impedance_reaches_the_wall_and_beats_the_benchm
     assert result["thesis"]["impedance_final_error_m"]["mean"] == 2e-3
 
 
+def test_surface_tracing_mid_span_target_holds_the_contact_and_arrives():
+    """The mid-span target (y = -0.5 m) used to bounce off the wall at ~8 Hz (touching ~10 % of
+    the samples) and end 1-2 cm away; with the integral of 6.6 held through the exploration
+    and the thesis' loop period it stays on the wall and slides to the target."""
+    from fabkit.control import reproductions as rp
+
+    run = rp._surface_trial(
+        (rp.SURFACE_WALL_X_M, -0.5),
+        "impedance",
+        12.0,
+        rp.SURFACE_CONTROL_PERIOD_S,
+        None,
+        rp.SURFACE_CONTACT_STEP_S,
+    )
+    assert run["touching_fraction"] > 0.8  # measured 0.96; 0.10 before
+    assert run["final_error_m"] < 3e-3  # measured 8e-4 m after 12 s; 1.2 cm before
+
+
 def test_reproduce_fig7_6_quick_cli_json_and_plot(tmp_path):
     png = tmp_path / "fig7-6.png"
     result = CliRunner().invoke(
