@@ -58,7 +58,7 @@ def test_surface_tracing_reduced_impedance_reaches_the_wall_and_beats_the_benchm
         assert run["contact_at_s"] is not None and run["contact_at_s"] < 3.0
         # pressed against the wall (the field 7.8 holds it within a few mm)
         assert abs(run["final_tip_m"][0] - SURFACE_WALL_X_M) < 0.01
-    # measured after 6 s: impedance 0.016-0.047 m, benchmark 0.16-0.67 m
+    # after 6 s the impedance runs are still sliding toward their targets; the benchmark is stuck
     assert imp["final_error_m"]["mean"] < 0.5 * pid["final_error_m"]["mean"]
     e = imp["final_error_m"]
     assert e["min"] <= e["mean"] <= e["max"]
