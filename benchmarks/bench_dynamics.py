@@ -85,6 +85,68 @@ def rtb_terms(robot, model: AugmentedModel, q, dq):
     }
 
 
+def pin_model(model: AugmentedModel):
+    """The same 24-joint RPPR DH chain in Pinocchio: standard DH ``Rz(theta) Tz(d) Rx(alpha)``
+    (all ``a = 0``), so each joint is placed at the previous link's ``Rx(alpha)`` and moves
+    about (RZ) or along (PZ) its own z; the point mass sits at the second joint's origin, as in
+    :func:`rtb_robot`."""
+    import pinocchio as pin
+
+    def rx(alpha: float):
+        return pin.SE3(pin.utils.rotate("x", alpha), np.zeros(3))
+
+    pm = pin.Model()
+    pm.gravity.linear = np.array([*model.gravity, 0.0])
+    base = dh_base(model.base_angle)
+    placement = pin.SE3(base[:3, :3], base[:3, 3])
+    parent = 0
+    for mass in model.masses:
+        for kind, alpha, m in (
+            ("R", np.pi / 2, 0.0),
+            ("P", 0.0, mass),
+            ("P", -np.pi / 2, 0.0),
+            ("R", 0.0, 0.0),
+        ):
+            joint = pin.JointModelRZ() if kind == "R" else pin.JointModelPZ()
+            parent = pm.addJoint(parent, joint, placement, f"j{pm.njoints}")
+            pm.appendBodyToJoint(
+                parent, pin.Inertia(m, np.zeros(3), np.zeros((3, 3))), pin.SE3.Identity()
+            )
+            placement = rx(alpha)
+    return pm
+
+
+def pin_terms(pm, model: AugmentedModel, q, dq):
+    import pinocchio as pin
+
+    data = pm.createData()
+    xi = augmented_map(q, model.lengths)
+    jm = map_jacobian(q, model.lengths)
+    tip = pm.njoints - 1
+
+    def inertia():
+        m = pin.crba(pm, data, xi)
+        return np.triu(m) + np.triu(m, 1).T
+
+    def jacobian():
+        pin.computeJointJacobians(pm, data, xi)
+        j = pin.getJointJacobian(pm, data, tip, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        return j[:2] @ jm
+
+    return {
+        "B": lambda: jm.T @ inertia() @ jm,
+        "C": lambda: (
+            jm.T
+            @ (
+                inertia() @ map_jacobian_dot(q, dq, model.lengths)
+                + pin.computeCoriolisMatrix(pm, data, xi, jm @ dq) @ jm
+            )
+        ),
+        "G": lambda: jm.T @ pin.computeGeneralizedGravity(pm, data, xi),
+        "J": jacobian,
+    }
+
+
 def main() -> None:
     model = AugmentedModel(np.full(N, L), np.full(N, MASS), 0.5, 2.0, base_angle=-np.pi / 2)
     rng = np.random.default_rng(0)
@@ -100,11 +162,9 @@ def main() -> None:
     except ImportError:
         peer = None
     try:
-        import pinocchio  # noqa: F401
-
-        pin_note = "pinocchio importable but no RPPR builder here (not compared)"
+        pin_peer = pin_terms(pin_model(model), model, q, dq)
     except ImportError:
-        pin_note = "pinocchio not installed: n/a"
+        pin_peer = None
     print(f"augmented model, n = {N} segments (24-joint RPPR chain), best of 5")
     print(f"{'term':<6}{'fabkit':>12}{'rtb':>14}{'ratio':>10}   equal")
     for name, fn in ours.items():
@@ -128,7 +188,20 @@ def main() -> None:
             f"{'all':<6}{t_all * 1e6:>10.1f} us{t_rtb * 1e6:>12.1f} us{t_rtb / t_all:>9.1f}x"
             "   (terms(): B, C, G, J and dJ/dt from one pass, vs the sum of rtb's four)"
         )
-    print(f"pinocchio: {pin_note}")
+    if pin_peer is None:
+        print("pinocchio: not installed (pip install pin): n/a")
+    else:
+        print(
+            f"{'term':<6}{'fabkit':>12}{'pinocchio':>14}{'ours/pin':>10}   equal   (target <= 2x)"
+        )
+        for name, fn in ours.items():
+            t_ours, t_pin = best_of(fn), best_of(pin_peer[name])
+            equal = np.allclose(fn(), pin_peer[name](), rtol=1e-9, atol=1e-12)
+            flag = "" if t_ours / t_pin <= 2.0 else "  (slower than 2x Pinocchio)"
+            print(
+                f"{name:<6}{t_ours * 1e6:>10.1f} us{t_pin * 1e6:>12.1f} us"
+                f"{t_ours / t_pin:>9.1f}x   {equal}{flag}"
+            )
     tau = np.zeros(N)
     fd = best_of(lambda: model.forward_dynamics(q, dq, tau, [0.1, 0.0]))
     print(f"forward_dynamics (eq. 6.18): {fd * 1e6:.1f} us")
