@@ -85,68 +85,6 @@ def rtb_terms(robot, model: AugmentedModel, q, dq):
     }
 
 
-def pin_model(model: AugmentedModel):
-    """The same 24-joint RPPR DH chain in Pinocchio: standard DH ``Rz(theta) Tz(d) Rx(alpha)``
-    (all ``a = 0``), so each joint is placed at the previous link's ``Rx(alpha)`` and moves
-    about (RZ) or along (PZ) its own z; the point mass sits at the second joint's origin, as in
-    :func:`rtb_robot`."""
-    import pinocchio as pin
-
-    def rx(alpha: float):
-        return pin.SE3(pin.utils.rotate("x", alpha), np.zeros(3))
-
-    pm = pin.Model()
-    pm.gravity.linear = np.array([*model.gravity, 0.0])
-    base = dh_base(model.base_angle)
-    placement = pin.SE3(base[:3, :3], base[:3, 3])
-    parent = 0
-    for mass in model.masses:
-        for kind, alpha, m in (
-            ("R", np.pi / 2, 0.0),
-            ("P", 0.0, mass),
-            ("P", -np.pi / 2, 0.0),
-            ("R", 0.0, 0.0),
-        ):
-            joint = pin.JointModelRZ() if kind == "R" else pin.JointModelPZ()
-            parent = pm.addJoint(parent, joint, placement, f"j{pm.njoints}")
-            pm.appendBodyToJoint(
-                parent, pin.Inertia(m, np.zeros(3), np.zeros((3, 3))), pin.SE3.Identity()
-            )
-            placement = rx(alpha)
-    return pm
-
-
-def pin_terms(pm, model: AugmentedModel, q, dq):
-    import pinocchio as pin
-
-    data = pm.createData()
-    xi = augmented_map(q, model.lengths)
-    jm = map_jacobian(q, model.lengths)
-    tip = pm.njoints - 1
-
-    def inertia():
-        m = pin.crba(pm, data, xi)
-        return np.triu(m) + np.triu(m, 1).T
-
-    def jacobian():
-        pin.computeJointJacobians(pm, data, xi)
-        j = pin.getJointJacobian(pm, data, tip, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        return j[:2] @ jm
-
-    return {
-        "B": lambda: jm.T @ inertia() @ jm,
-        "C": lambda: (
-            jm.T
-            @ (
-                inertia() @ map_jacobian_dot(q, dq, model.lengths)
-                + pin.computeCoriolisMatrix(pm, data, xi, jm @ dq) @ jm
-            )
-        ),
-        "G": lambda: jm.T @ pin.computeGeneralizedGravity(pm, data, xi),
-        "J": jacobian,
-    }
-
-
 def main() -> None:
     model = AugmentedModel(np.full(N, L), np.full(N, MASS), 0.5, 2.0, base_angle=-np.pi / 2)
     rng = np.random.default_rng(0)
@@ -162,7 +100,9 @@ def main() -> None:
     except ImportError:
         peer = None
     try:
-        pin_peer = pin_terms(pin_model(model), model, q, dq)
+        from fabkit.control.dynamics_peers import pinocchio_terms
+
+        pin_peer = pinocchio_terms(model, q, dq)
     except ImportError:
         pin_peer = None
     print(f"augmented model, n = {N} segments (24-joint RPPR chain), best of 5")

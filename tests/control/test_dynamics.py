@@ -6,6 +6,8 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from fabkit.control import rigid
@@ -387,3 +389,21 @@ def test_jacobian_rate_is_the_time_derivative_of_J(q):
     dq = np.random.default_rng(17).normal(size=N)
     np.testing.assert_allclose(m.J_dot(q, dq), central(m.J, q, dq), atol=1e-8)
     assert m.terms(q).C is None and m.terms(q).J_dot is None
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.lists(st.floats(-1.5, 1.5), min_size=4, max_size=4), st.floats(-2.0, 2.0))
+def test_agrees_with_pinocchio_on_the_rppr_chain(q, speed):
+    """An independent rigid-body library (Pinocchio's CRBA, Coriolis matrix, gravity and
+    Jacobian) on the same RPPR chain (four joints per segment), projected by J_m (eq. 6.10)."""
+    pytest.importorskip("pinocchio")
+    from fabkit.control.dynamics_peers import pinocchio_terms
+
+    model = AugmentedModel([0.2, 0.15, 0.1, 0.12], [0.1, 0.2, 0.05, 0.1], 0.5, 2.0)
+    q = np.asarray(q)
+    dq = speed * np.linspace(-1.0, 1.0, 4)
+    peer = pinocchio_terms(model, q, dq)
+    np.testing.assert_allclose(model.B(q), peer["B"](), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(model.C(q, dq), peer["C"](), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(model.G(q), peer["G"](), rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(model.J(q), peer["J"](), rtol=1e-9, atol=1e-12)
