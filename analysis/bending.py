@@ -31,8 +31,8 @@ show. A pure follower moment bends the span into an exact circular arc at any an
 bend angle of the neutral axis is ``theta = M L_c / EI_c(p)`` (``EI_c`` the span's series
 stiffness) with no solve; results report it as ``M L / EI(p)`` with the actuation stiffness
 ``EI(p) = L EI_c(p) / L_c`` (:attr:`ChamberModel.actuation_EI_Nm2` at rest), the uniform beam
-with the same angle, which is what the constant-curvature models (PCC, the quasi-static plant)
-use. The structural stiffness against external loads stays ``EI_Nm2`` (the whole length).
+with the same angle, which is what the quasi-static plant uses. The structural stiffness
+against external loads stays ``EI_Nm2`` (the whole length; ``analysis.impedance``).
 
 **Stiffening by the ballooned channel** (thesis 3.2.2.4: "the radial expansion causes a
 considerable increase in area moment of inertia"). Where the tube runs along the actuator its
@@ -143,8 +143,8 @@ __all__ = [
 #: Default "highest feasible bend angle": a half circle of constant curvature (beyond it the
 #: tip of the thesis' set-up would run back into the fixture; an assumption, not a thesis value).
 MAX_ANGLE_RAD = math.pi
-#: Pressure steps of the tube inflation up to the bound; 400 keeps the chamber volume within ~1 %
-#: of the converged fixed point away from the limit point (checked in the tests with 4x steps).
+#: Pressure steps of the tube inflation up to the bound; 400 keep the chamber volume within
+#: ~1.5 % of a 4x finer grid (checked in the tests).
 PRESSURE_STEPS = 400
 
 
@@ -159,8 +159,9 @@ class ChamberModel:
     """One pressurised side of a generated segment, everything in SI.
 
     ``tube_*`` is the thick-walled tube inflated to model the wall ballooning; ``tube``
-    says how it was derived from the design parameters. ``EI_Nm2`` and ``gain_Nm_per_Pa`` are
-    the REST values (what linear models such as the quasi-static plant use); the pressure
+    says how it was derived from the design parameters. ``EI_Nm2`` (structural, the whole
+    length) and ``gain_Nm_per_Pa`` are REST values; :attr:`actuation_EI_Nm2` is the rest EI of
+    the actuation law (what the quasi-static plant uses); the pressure
     dependence of both (module doc) is evaluated by :func:`bending_curve` from the lumen terms:
     ``end_wall_area_m2`` (``A_end,0``), ``lever_arm_m`` (``e_0 > 0``), ``tube_along_axis``
     (``k = 2`` and ring stiffening, else ``k = 1``), ``chamber_depth_m`` (``d_u``) and, for the
