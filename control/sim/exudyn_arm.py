@@ -49,7 +49,7 @@ from collections.abc import Callable
 import numpy as np
 
 from fabkit.analysis.fem import quiet_exudyn
-from fabkit.control.sim.mujoco_arm import SUBSTEP_SLACK, FemArmParams
+from fabkit.control.sim.mujoco_arm import SUBSTEP_SLACK, FemArmParams, check_per_segment
 from fabkit.errors import SolverError, ValidationError
 
 __all__ = ["ExudynArmPlant", "link_inertia_kg_m2"]
@@ -175,8 +175,8 @@ class ExudynArmPlant:
 
     def reset_curvature(self, q, dq=None) -> None:
         """Reset to constant-curvature segments: each hinge gets ``q_i / links``."""
-        q = self._check_seg(q, "q")
-        dq = np.zeros(self.n) if dq is None else self._check_seg(dq, "dq")
+        q = check_per_segment(q, self.n, "q")
+        dq = np.zeros(self.n) if dq is None else check_per_segment(dq, self.n, "dq")
         self.reset(np.repeat(q / self.links, self.links), np.repeat(dq / self.links, self.links))
 
     def _load_state(self, *, at_rest: bool = False) -> None:
@@ -256,7 +256,7 @@ class ExudynArmPlant:
         substeps = max(1, math.ceil(dt / h_max - SUBSTEP_SLACK))
         tau_fn = tau if callable(tau) else self._constant(tau)
         t0 = self._time
-        first = self._check_seg(tau_fn(t0), "tau")
+        first = check_per_segment(tau_fn(t0), self.n, "tau")
         self._hold = {"fn": tau_fn, "t0": t0, "dt": dt, "h": dt / substeps, "k": 0, "error": None}
         self._set_torque(first)
 
@@ -296,7 +296,7 @@ class ExudynArmPlant:
     def step(self, tau, dt: float) -> np.ndarray:
         """Hold ``tau`` [N m] for ``dt`` [s]; returns ``q`` afterwards (one Exudyn solve per
         call: for long runs prefer :meth:`simulate`)."""
-        self.simulate(self._check_seg(tau, "tau"), dt, dt)
+        self.simulate(check_per_segment(tau, self.n, "tau"), dt, dt)
         return self.q()
 
     def equilibrium(self, tau) -> np.ndarray:
@@ -306,7 +306,7 @@ class ExudynArmPlant:
         The rates are zeroed for the solve: Exudyn's static solver keeps the initial velocities
         in the joint D terms, so a moving state would balance ``tau`` against its own damping
         (measured: from a 1 N m step at 5 s it returned the 5 s angles, not the rest state)."""
-        tau = self._check_seg(tau, "tau")
+        tau = check_per_segment(tau, self.n, "tau")
         self._set_torque(tau)
         exu = self.exu
         ss = exu.SimulationSettings()
@@ -327,7 +327,7 @@ class ExudynArmPlant:
 
     # ---- torque input --------------------------------------------------------------------
     def _constant(self, tau) -> Callable[[float], np.ndarray]:
-        tau = self._check_seg(tau, "tau")
+        tau = check_per_segment(tau, self.n, "tau")
         return lambda _t: tau
 
     def _set_torque(self, tau: np.ndarray) -> None:
@@ -347,22 +347,15 @@ class ExudynArmPlant:
             return True
         hold["k"] = k
         try:
-            self._set_torque(self._check_seg(hold["fn"](hold["t0"] + k * hold["dt"]), "tau"))
+            self._set_torque(
+                check_per_segment(hold["fn"](hold["t0"] + k * hold["dt"]), self.n, "tau")
+            )
         except Exception as exc:  # re-raised after the solve; returning False stops it
             hold["error"] = exc
             return False
         return True
 
     # ---- validation ----------------------------------------------------------------------
-    def _check_seg(self, v, name: str) -> np.ndarray:
-        v = np.asarray(v, dtype=float)
-        if v.shape != (self.n,) or not np.all(np.isfinite(v)):
-            raise ValidationError(
-                f"{name}: expected {self.n} finite values (one per segment), got shape {v.shape}",
-                parameter=name,
-            )
-        return v
-
     def _check_fem(self, v, name: str) -> np.ndarray:
         nj = self.params.n_joints
         v = np.asarray(v, dtype=float)

@@ -66,6 +66,7 @@ __all__ = [
     "FemArmSpec",
     "MujocoArmPlant",
     "RepellingSurface",
+    "check_per_segment",
 ]
 
 #: Field (7.8) parameters of thesis 7.2.1.5.
@@ -198,6 +199,19 @@ class RepellingSurface:
     def force(self, p) -> np.ndarray:
         """Planar force vectors [N] on points ``p``, shape like ``p``."""
         return np.multiply.outer(self.magnitude(p), self._n)
+
+
+def check_per_segment(values, n: int, name: str) -> np.ndarray:
+    """``values`` as a float array of shape ``(n,)``, one per PCC segment, all finite; else a
+    :class:`~fabkit.errors.ValidationError` naming ``name`` and the shape received. Shared by
+    the MuJoCo and Exudyn arms for the segment curvatures, rates and torques they take."""
+    v = np.asarray(values, dtype=float)
+    if v.shape != (n,) or not np.all(np.isfinite(v)):
+        raise ValidationError(
+            f"{name}: expected {n} finite values (one per segment), got shape {v.shape}",
+            parameter=name,
+        )
+    return v
 
 
 class FemArmSpec:
@@ -343,8 +357,8 @@ class MujocoArmPlant:
 
     def reset_curvature(self, q, dq=None) -> None:
         """Reset to constant-curvature segments: each hinge gets ``q_i / links``."""
-        q = self._check_seg(q, "q")
-        dq = np.zeros(self.n) if dq is None else self._check_seg(dq, "dq")
+        q = check_per_segment(q, self.n, "q")
+        dq = np.zeros(self.n) if dq is None else check_per_segment(dq, self.n, "dq")
         self.reset(np.repeat(q / self.links, self.links), np.repeat(dq / self.links, self.links))
 
     @property
@@ -388,7 +402,7 @@ class MujocoArmPlant:
         """The internal torque pairs of ``tau`` as ``(nbody, 6)`` body wrenches (force, torque;
         world frame, the layout of ``xfrc_applied``): ``+tau_i`` about the hinge axis on the
         segment's last link, ``-tau_i`` on the link before it (nothing on the world)."""
-        tau = self._check_seg(tau, "tau")
+        tau = check_per_segment(tau, self.n, "tau")
         axis = np.array([0.0, -1.0, 0.0])
         out = np.zeros((self.model.nbody, 6))
         for i, b in enumerate(self._seg_last_body):
@@ -399,7 +413,7 @@ class MujocoArmPlant:
 
     def step(self, tau, dt: float) -> np.ndarray:
         """Hold the segment torques ``tau`` [N m] for ``dt`` [s]; returns ``q`` afterwards."""
-        self.data.ctrl[:] = self._check_seg(tau, "tau")
+        self.data.ctrl[:] = check_per_segment(tau, self.n, "tau")
         if not dt > 0.0:
             raise ValidationError(f"dt = {dt}: must be positive (s)", parameter="dt")
         if self.surface is None:
@@ -474,15 +488,6 @@ class MujocoArmPlant:
         xfrc[body] = (fx, 0.0, fz, ay * fz, az * fx - ax * fz, -ay * fx)
 
     # ---- validation ----------------------------------------------------------------------
-    def _check_seg(self, v, name: str) -> np.ndarray:
-        v = np.asarray(v, dtype=float)
-        if v.shape != (self.n,) or not np.all(np.isfinite(v)):
-            raise ValidationError(
-                f"{name}: expected {self.n} finite values (one per segment), got shape {v.shape}",
-                parameter=name,
-            )
-        return v
-
     def _check_fem(self, v, name: str) -> np.ndarray:
         v = np.asarray(v, dtype=float)
         if v.shape != (self.model.nq,) or not np.all(np.isfinite(v)):
