@@ -15,9 +15,11 @@ from benchmarks import bench_analysis_channel, bench_analysis_fem, bench_analysi
 
 
 def main() -> None:
-    for title, module in (("Algorithm 3.1 (channel deformation)", bench_analysis_channel),
-                          ("FEM static solve", bench_analysis_fem),
-                          ("sweep throughput", bench_analysis_sweep)):
+    for title, module in (
+        ("Algorithm 3.1 (channel deformation)", bench_analysis_channel),
+        ("FEM static solve", bench_analysis_fem),
+        ("sweep throughput", bench_analysis_sweep),
+    ):
         print(f"\n== {title} ==")
         module.main()
 

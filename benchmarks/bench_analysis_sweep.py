@@ -22,8 +22,10 @@ from fabkit.analysis.sweep_spec import parse_sweep
 TARGET_SPEEDUP = 1.7
 SPEC = {
     "sweep": {"name": "bench", "base": "ribbed"},
-    "axes": {"channel_count": {"values": [8, 9, 10, 11, 12, 13]},
-             "channel_width": {"grid": ["2.0mm", "3.5mm", 4]}},
+    "axes": {
+        "channel_count": {"values": [8, 9, 10, 11, 12, 13]},
+        "channel_width": {"grid": ["2.0mm", "3.5mm", 4]},
+    },
     "metrics": {"names": ["chamber_volume_ml", "mass_g", "min_wall_mm"]},
 }
 
@@ -36,12 +38,19 @@ def rate(out: Path, workers: int) -> float:
 def pinned_rate(out: Path) -> float | None:
     if shutil.which("taskset") is None:
         return None
-    code = (f"import json,sys; sys.path[:0] = {sys.path!r}; "
-            "from benchmarks.bench_analysis_sweep import rate; from pathlib import Path; "
-            f"print(json.dumps(rate(Path({str(out)!r}), 1)))")
+    code = (
+        f"import json,sys; sys.path[:0] = {sys.path!r}; "
+        "from benchmarks.bench_analysis_sweep import rate; from pathlib import Path; "
+        f"print(json.dumps(rate(Path({str(out)!r}), 1)))"
+    )
     root = Path(__file__).resolve().parents[1]
-    done = subprocess.run(["taskset", "-c", "0", sys.executable, "-c", code], cwd=root,
-                          capture_output=True, text=True, check=True)
+    done = subprocess.run(
+        ["taskset", "-c", "0", sys.executable, "-c", code],
+        cwd=root,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     return float(json.loads(done.stdout.strip().splitlines()[-1]))
 
 
@@ -56,8 +65,10 @@ def main() -> None:
     print(f"{'2 workers':<26}{double:6.2f} points/s")
     if single is not None:
         s = double / single
-        print(f"speed-up 2 workers vs 1 worker on one core: {s:.2f}x   target "
-              f"{TARGET_SPEEDUP:.1f}x   ratio {s / TARGET_SPEEDUP:.2f}")
+        print(
+            f"speed-up 2 workers vs 1 worker on one core: {s:.2f}x   target "
+            f"{TARGET_SPEEDUP:.1f}x   ratio {s / TARGET_SPEEDUP:.2f}"
+        )
     print(f"speed-up 2 workers vs 1 worker on all cores: {double / shared:.2f}x")
 
 
