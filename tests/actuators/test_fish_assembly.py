@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fabkit.actuators.fish_assembly import (
@@ -88,3 +88,36 @@ def test_naca_section_is_symmetric_and_closed():
     assert pts[:, 1].max() == pytest.approx(-pts[:, 1].min(), rel=1e-9)
     assert pts[:, 1].max() * 2 == pytest.approx(6.0, rel=0.02)  # 12 % of 50 mm
     assert pts[:, 0].min() == pytest.approx(0.0) and pts[:, 0].max() == pytest.approx(50.0)
+
+
+@settings(max_examples=6, deadline=None)
+@given(
+    hull_length=st.floats(110.0, 220.0),
+    hull_scale=st.floats(0.9, 1.3),
+    electronics_mass=st.floats(20.0, 200.0),
+    battery_mass=st.floats(50.0, 250.0),
+)
+def test_any_valid_fish_is_neutral_stable_and_manifold(
+    hull_length, hull_scale, electronics_mass, battery_mass
+):
+    """Over a range of hulls and payloads: either a clear error naming a parameter, or a fish
+    whose solved ballast makes it neutral with the centre of buoyancy above the centre of mass,
+    every part a checked manifold."""
+    base = FishAssemblyParams()
+    try:
+        params = base.replace(
+            hull_length=hull_length,
+            hull_rear_width=base.hull_rear_width * hull_scale,
+            hull_rear_height=base.hull_rear_height * hull_scale,
+            hull_front_width=base.hull_front_width * hull_scale,
+            hull_front_height=base.hull_front_height * hull_scale,
+            electronics_mass=electronics_mass,
+            battery_mass=battery_mass,
+        )
+        fish = build(params)
+    except ValidationError as exc:
+        assert exc.parameter  # the error names what to change
+        return
+    assert abs(fish.net_buoyancy_n) < 1e-6
+    assert fish.metacentric_height_m > 0
+    assert fish.check() == []
