@@ -350,6 +350,11 @@ def overlap_volume(a: Solid, b: Solid) -> float:
     return (a & b).volume
 
 
+#: Finer sphere tessellations (two segments each) tried when a rounded box's hull comes out
+#: with coincident vertices (see :func:`rounded_box`).
+ROUNDED_BOX_RETRIES = 3
+
+
 def rounded_box(
     lo: Sequence[float],
     hi: Sequence[float],
@@ -363,14 +368,25 @@ def rounded_box(
     r = float(min(radius, *(0.5 * (hi_a - lo_a) * 0.999)))
     if r < MIN_FILLET_MM:
         return Solid.box_between(lo_a, hi_a)
-    sphere = m3d.Manifold.sphere(r, max(8, int(segments) // 2 * 2))
-    corners = [
-        sphere.translate((x, y, z))
-        for x in (lo_a[0] + r, hi_a[0] - r)
-        for y in (lo_a[1] + r, hi_a[1] - r)
-        for z in (lo_a[2] + r, hi_a[2] - r)
-    ]
-    return Solid(_checked(m3d.Manifold.batch_hull(corners), "rounded box"))
+    # The hull of eight identical spheres has many exactly coplanar points; for rare sizes the
+    # kernel's hull then returns two vertices at one position (an STL reader would merge them
+    # into a non-manifold edge). Such a hull is rebuilt with a slightly finer sphere.
+    base = max(8, int(segments) // 2 * 2)
+    for extra in range(0, 2 * ROUNDED_BOX_RETRIES + 1, 2):
+        sphere = m3d.Manifold.sphere(r, base + extra)
+        corners = [
+            sphere.translate((x, y, z))
+            for x in (lo_a[0] + r, hi_a[0] - r)
+            for y in (lo_a[1] + r, hi_a[1] - r)
+            for z in (lo_a[2] + r, hi_a[2] - r)
+        ]
+        box = Solid(_checked(m3d.Manifold.batch_hull(corners), "rounded box"))
+        if box.stl_edge_defects() == 0:
+            return box
+    raise GeometryError(
+        f"rounded box {lo_a.tolist()}..{hi_a.tolist()} (radius {r:g} mm): no clean hull with "
+        f"{base} to {base + 2 * ROUNDED_BOX_RETRIES} sphere segments"
+    )
 
 
 def min_gap(a: Solid, b: Solid, search: float = 64.0) -> float:

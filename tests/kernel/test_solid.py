@@ -142,3 +142,17 @@ def test_extrude_outline_with_hole_of_other_length():
     hole_area = 0.5 * 32 * np.sin(2 * np.pi / 32)
     assert solid.volume == pytest.approx((60.0 - hole_area) * 2.0, rel=1e-9)
     assert solid.genus == 1
+
+
+def test_rounded_box_hull_never_leaves_coincident_vertices():
+    """A size found by the geometry stress run (ribbed slot, 16 segments): the kernel's hull of
+    the eight corner spheres came out with two vertices at one position, so an STL reader would
+    have merged them into non-manifold edges; rounded_box now rebuilds such a hull."""
+    r = 0.20264748989486997
+    lo, hi = (18.4, -8.484375, 3.75 - 2 * r), (19.4, 8.484375, 5.75)
+    box = rounded_box(lo, hi, r, segments=16)
+    assert box.stl_edge_defects() == 0
+    box.check("rounded box")
+    # and the volume stays the rounded box's (sharp box minus the rounded-off edges and corners)
+    sharp = np.prod(np.subtract(hi, lo))
+    assert 0.97 * sharp < box.volume < sharp
