@@ -173,3 +173,28 @@ def test_cli_export_and_check_round_trip(tmp_path, name):
     assert result.exit_code == 0, result.output
     report = json.loads(result.output)
     assert report["passed"] and set(report["checks"]) == set(CHECK_NAMES)
+
+
+# Pleated designs off round numbers: a fuzz run (random pleat counts, lengths and channel
+# thicknesses, 48 segments) found ~98 % of them failing the closed-manifold check. Distinct
+# vertices closer than float32 resolution (faces built to meet, landing ~1e-9 mm apart after
+# the 2D kernel quantises a profile) merge in an STL reader into non-manifold edges. The export
+# refuses them with that message, so nothing broken is written, but such designs cannot be
+# exported yet. Kept visible here until the generators and molds build those faces exactly.
+OFF_ROUND_PLEATED = (
+    dict(pleat_count=8, length=117.95580913582201, channel_thickness=3.0005220753306237),
+    dict(pleat_count=9, length=108.44472539101655, channel_thickness=1.7753297509686423),
+)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="near-coincident faces of the pleated generator and its lost-wax molds at "
+    "non-round dimensions (see the comment above)",
+)
+@pytest.mark.parametrize("kw", OFF_ROUND_PLEATED, ids=["8-pleats", "9-pleats"])
+def test_pleated_molds_off_round_numbers_verify(kw):
+    m = get_morphology("pleated")
+    act = m.build(m.params_class(**kw))
+    ms = make_mold_set(act, "lost-wax")
+    assert act.check() == [] and ms.report.passed
