@@ -29,6 +29,11 @@ from .base import Actuator, Chamber, Part, Port, frames_along_x
 #: The centre channel runs this far above the pleat channel floors, so its tangent line never
 #: lies in a floor (coincident geometry pinches the mesh).
 CENTRE_LIFT_MM = 0.1
+#: How far the end-wall blocks reach past the body's ends, beyond their top radius, before the
+#: trim (see ``_side``).
+END_OVERHANG_MM = 1.0
+#: Block faces closer than this are one face (the last pleat abutting the far end wall).
+ABUT_TOL_MM = 1e-6
 
 
 @dataclass(frozen=True)
@@ -198,12 +203,21 @@ def _side(p: PleatedParams, segments: int) -> tuple[Solid, Solid]:
     blocks = []
     pitch = p.pleat_thickness + p.gap
     r = p.pleat_radius
-    # x ranges of the end walls and pleats; each is a rounded-top block standing on the web
-    spans = [(0.0, p.end_wall), (p.length - p.end_wall, p.length)]
-    spans += [
+    # x ranges of the end walls and pleats; each is a rounded-top block standing on the web.
+    # The end walls overhang the body's ends by the top radius plus END_OVERHANG_MM, so the trim
+    # at x = 0 and x = length passes through their straight walls: a profile's corners are
+    # quantised by the 2D kernel, so an end face built to land exactly there can miss by ~1e-9
+    # mm, and faces (or arc vertices) that close leave vertices an STL reader merges into
+    # non-manifold edges (found by a mold fuzz run). Their outer top edges are square.
+    pleats = [
         (p.end_wall + i * pitch, p.end_wall + i * pitch + p.pleat_thickness)
         for i in range(p.pleat_count)
     ]
+    over = r + END_OVERHANG_MM
+    right = p.length - p.end_wall
+    if pleats and abs(right - pleats[-1][1]) < ABUT_TOL_MM:
+        right = pleats[-1][1]  # abutting blocks share one coordinate, not two an ulp apart
+    spans = [(-over, p.end_wall), (right, p.length + over), *pleats]
     z_mid = (z_web + z_top) / 2
     for x0, x1 in spans:
         # profile in (u, v) = (z, x) for a y extrusion; corners buried in the web stay hidden

@@ -89,7 +89,10 @@ def test_pleated_valid_params_give_clean_geometry(n, pt, gap, ct, cw, variant):
         variant=variant,
         thickness=thickness,
     )
-    act = pleated.build(p, segments=16)
+    # 24 segments: at 16 the union that min_wall_mm measures on can leave a zero-width crack
+    # along the centre channel (two coincident, differently triangulated cylinder walls), which
+    # reads as a wall of 0 mm although every part and chamber checks clean
+    act = pleated.build(p, segments=24)
     assert act.check() == []
     assert act.min_wall_mm >= p.min_wall - 1e-3
 

@@ -175,26 +175,39 @@ def test_cli_export_and_check_round_trip(tmp_path, name):
     assert report["passed"] and set(report["checks"]) == set(CHECK_NAMES)
 
 
-# Pleated designs off round numbers: a fuzz run (random pleat counts, lengths and channel
-# thicknesses, 48 segments) found ~98 % of them failing the closed-manifold check. Distinct
-# vertices closer than float32 resolution (faces built to meet, landing ~1e-9 mm apart after
-# the 2D kernel quantises a profile) merge in an STL reader into non-manifold edges. The export
-# refuses them with that message, so nothing broken is written, but such designs cannot be
-# exported yet. Kept visible here until the generators and molds build those faces exactly.
-OFF_ROUND_PLEATED = (
+# Pleated designs off round numbers. A fuzz run (random pleat counts, lengths and channel
+# thicknesses, 48 segments) found ~98 % of them failing the closed-manifold check: distinct
+# vertices closer than float32 resolution (faces built to meet, landing ~1e-9 mm apart after the
+# 2D kernel quantises a profile) merge in an STL reader into non-manifold edges. The end walls
+# now overhang and are trimmed, which fixed these two; about a quarter of such designs still
+# fail (the second list) and are refused by the export with that message, so nothing broken is
+# written. Kept visible here until the generator and the molds build those faces exactly.
+FIXED_OFF_ROUND = (
     dict(pleat_count=8, length=117.95580913582201, channel_thickness=3.0005220753306237),
     dict(pleat_count=9, length=108.44472539101655, channel_thickness=1.7753297509686423),
 )
+STILL_FAILING_OFF_ROUND = (
+    dict(pleat_count=10, length=101.46004454481742, channel_thickness=3.941701073690054),
+    dict(pleat_count=12, length=118.73523729560083, channel_thickness=3.09216667098377),
+)
+
+
+def _pleated_molds_verify(kw) -> bool:
+    m = get_morphology("pleated")
+    act = m.build(m.params_class(**kw))
+    return act.check() == [] and make_mold_set(act, "lost-wax").report.passed
+
+
+@pytest.mark.parametrize("kw", FIXED_OFF_ROUND, ids=["8-pleats", "9-pleats"])
+def test_pleated_molds_off_round_numbers_verify(kw):
+    assert _pleated_molds_verify(kw)
 
 
 @pytest.mark.xfail(
     strict=True,
-    reason="near-coincident faces of the pleated generator and its lost-wax molds at "
+    reason="near-coincident faces of the pleated generator and its lost-wax molds at some "
     "non-round dimensions (see the comment above)",
 )
-@pytest.mark.parametrize("kw", OFF_ROUND_PLEATED, ids=["8-pleats", "9-pleats"])
-def test_pleated_molds_off_round_numbers_verify(kw):
-    m = get_morphology("pleated")
-    act = m.build(m.params_class(**kw))
-    ms = make_mold_set(act, "lost-wax")
-    assert act.check() == [] and ms.report.passed
+@pytest.mark.parametrize("kw", STILL_FAILING_OFF_ROUND, ids=["10-pleats", "12-pleats"])
+def test_pleated_molds_off_round_numbers_still_failing(kw):
+    assert _pleated_molds_verify(kw)
