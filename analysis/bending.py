@@ -61,8 +61,8 @@ pocket walls lie mostly normal to the axis (they carry no bending stress in a se
   generated chamber solid) grows by that factor. The skins of the generated chambers are 0.9
   to 3.2 radii thick, outside Algorithm 3.1's thin-wall range: its single mid-wall stretch
   misses the steep fall of the hoop stretch through the wall, so it misjudges the lumen's
-  growth and under-reports the strain of the inner surface, where a channel tears (Ecoflex
-  channel of the cylindrical segment at 20 kPa: mid-wall strain 2.6, inner surface 6.5).
+  growth and under-reports the strain of the inner surface, where a channel tears (the
+  cylindrical segment's Ecoflex channel at 21.4 kPa: mid-wall strain 1.0, its lumen 3.1).
   Algorithm 3.1 is the thick tube's thin-wall limit (tested) and stays the thesis' channel
   model of ``fabkit analyze channel``. For the cylindrical segment the tube is the round
   channel itself; for the ribbed slots and the pleat pockets it is the equivalent tube (see

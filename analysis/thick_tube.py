@@ -5,8 +5,9 @@ Algorithm 3.1 (:mod:`fabkit.analysis.channel`) is a thin-wall model: one hoop st
 segments are not thin: the default cylindrical channel (2.8 mm) sits under a 3.85 mm outer
 wall, the ribbed slots under a 2.4 mm skin (``t / r`` 2.75 and 3.2). There the hoop stretch
 falls steeply through the wall and the inner surface, where a channel tears first, is stretched
-far more than the mid-wall stretch that Algorithm 3.1 reports (Ecoflex channel at 20 kPa:
-mid-wall strain 2.6, inner surface 6.5).
+far more than the mid-wall stretch that Algorithm 3.1 reports (the cylindrical segment's
+Ecoflex channel at 21.4 kPa: Algorithm 3.1's mid-wall strain is 1.0 while its own lumen has
+stretched by 3.1).
 
 This module solves the same tube exactly (Ogden, *Non-linear Elastic Deformations*, 1984,
 Sec. 5.3.2; Haughton and Ogden, J. Mech. Phys. Solids 27, 1979). Reference inner and outer
