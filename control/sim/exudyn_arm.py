@@ -357,11 +357,4 @@ class ExudynArmPlant:
 
     # ---- validation ----------------------------------------------------------------------
     def _check_fem(self, v, name: str) -> np.ndarray:
-        nj = self.params.n_joints
-        v = np.asarray(v, dtype=float)
-        if v.shape != (nj,) or not np.all(np.isfinite(v)):
-            raise ValidationError(
-                f"{name}: expected {nj} finite hinge values, got shape {v.shape}",
-                parameter=name,
-            )
-        return v
+        return check_per_segment(v, self.params.n_joints, name, "hinge values")

@@ -201,15 +201,17 @@ class RepellingSurface:
         return np.multiply.outer(self.magnitude(p), self._n)
 
 
-def check_per_segment(values, n: int, name: str) -> np.ndarray:
-    """``values`` as a float array of shape ``(n,)``, one per PCC segment, all finite; else a
-    :class:`~fabkit.errors.ValidationError` naming ``name`` and the shape received. Shared by
-    the MuJoCo and Exudyn arms for the segment curvatures, rates and torques they take."""
+def check_per_segment(
+    values, n: int, name: str, what: str = "values (one per segment)"
+) -> np.ndarray:
+    """``values`` as a float array of shape ``(n,)``, all finite; else a
+    :class:`~fabkit.errors.ValidationError` naming ``name``, the ``what`` expected and the shape
+    received. Shared by the MuJoCo and Exudyn arms for the segment curvatures, rates and torques
+    they take (and, with ``what="hinge values"``, the per-hinge states)."""
     v = np.asarray(values, dtype=float)
     if v.shape != (n,) or not np.all(np.isfinite(v)):
         raise ValidationError(
-            f"{name}: expected {n} finite values (one per segment), got shape {v.shape}",
-            parameter=name,
+            f"{name}: expected {n} finite {what}, got shape {v.shape}", parameter=name
         )
     return v
 
@@ -489,10 +491,4 @@ class MujocoArmPlant:
 
     # ---- validation ----------------------------------------------------------------------
     def _check_fem(self, v, name: str) -> np.ndarray:
-        v = np.asarray(v, dtype=float)
-        if v.shape != (self.model.nq,) or not np.all(np.isfinite(v)):
-            raise ValidationError(
-                f"{name}: expected {self.model.nq} finite hinge values, got shape {v.shape}",
-                parameter=name,
-            )
-        return v
+        return check_per_segment(v, self.model.nq, name, "hinge values")
