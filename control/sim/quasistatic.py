@@ -304,18 +304,16 @@ class QuasiStaticArmPlant:
         n = self.n
         u = np.linspace(0.0, 1.0, LUMEN_SAMPLES)
         self._limit = np.full((n, 2), np.inf)
-        self._g_tab = np.repeat(self._gain[:, :, None], LUMEN_SAMPLES, axis=2)
-        self._s_tab = np.ones((n, 2, LUMEN_SAMPLES))
-        self._dei_tab = np.zeros((n, 2, LUMEN_SAMPLES))
+        # one (3, 2n * samples) table (gain, areal stretch, EI change) for a single gather
+        tabs = np.empty((3, n, 2, LUMEN_SAMPLES))
+        tabs[0] = self._gain[:, :, None]
+        tabs[1], tabs[2] = 1.0, 0.0
         for i, tables in enumerate(self._tables):
             for j, table in enumerate(tables or ()):
-                grid = u * table.limit_pa
-                g, st, ei = table.at(grid)
+                g, st, ei = table.at(u * table.limit_pa)
                 self._limit[i, j] = table.limit_pa
-                self._g_tab[i, j], self._s_tab[i, j] = g, st
-                self._dei_tab[i, j] = ei - table.EI_Nm2[0]
-        # one (3, 2n * samples) array and each chamber's row offset, for a single gather
-        self._tabs = np.stack([self._g_tab, self._s_tab, self._dei_tab]).reshape(3, -1)
+                tabs[:, i, j] = g, st, ei - table.EI_Nm2[0]
+        self._tabs = tabs.reshape(3, -1)
         self._rows = np.arange(2 * n) * LUMEN_SAMPLES
 
     def _lumen(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
