@@ -351,9 +351,7 @@ def chamber_model(actuator: Actuator, side: str = "agonist") -> ChamberModel:
     # the chamber's span: from the first to the last station its cross-section is in; the
     # moment acts there and the ring stiffening too
     width = sections.station_width_m()
-    stations = np.nonzero(sections.chamber_area_m2[side] > 0)[0]
-    inside = np.zeros(width.shape, dtype=bool)
-    inside[stations[0] : stations[-1] + 1] = True
+    inside = sections.chamber_span(side)
     span = float(np.sum(width[inside]))
     ei_c = span / float(np.sum(width[inside] / sections.EI_Nm2[inside]))
     ea_c = float(np.mean(sections.EA_N[inside]))

@@ -157,7 +157,7 @@ class BeamModel:
         ga = SHEAR_CORRECTION * SHEAR_MODULUS_RATIO * sections.EA_N
         mu = mean(sections.mass_per_length_kg_m)
         # the chamber span (analysis.bending): the elements its first and last stations fall in
-        inside = np.nonzero(sections.chamber_area_m2[side] > 0)[0] if side in sections.sides else []
+        inside = np.nonzero(sections.chamber_span(side))[0] if side in sections.sides else []
         span = (int(owner[inside[0]]), int(owner[inside[-1]]) + 1) if len(inside) else None
         depth = mean(2.0 * sections.half_depth_m)
         return cls(

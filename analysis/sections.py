@@ -88,6 +88,16 @@ class SectionProperties:
         w = self.station_width_m() / self.EI_Nm2
         return float(np.sum(self.neutral_axis_m * w) / np.sum(w))
 
+    def chamber_span(self, side: str = "agonist") -> np.ndarray:
+        """Stations from the first to the last one a side's chambers are in, as a boolean mask
+        (all False without chambers): where the pressure moment acts
+        (:mod:`fabkit.analysis.bending`, :mod:`fabkit.analysis.fem`)."""
+        stations = np.nonzero(self._side(self.chamber_area_m2, side) > 0)[0]
+        inside = np.zeros(self.x_m.shape, dtype=bool)
+        if stations.size:
+            inside[stations[0] : stations[-1] + 1] = True
+        return inside
+
     def end_wall_area_m2(self, side: str = "agonist") -> float:
         """Pressurised end-wall area of a side: its largest chamber cross-section."""
         return float(np.max(self._side(self.chamber_area_m2, side)))
