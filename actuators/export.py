@@ -60,7 +60,7 @@ def package_files(
     parts, chambers = [], []
     for p in actuator.parts:
         name = f"{prefix}{p.name}.{fmt}"
-        data = export_bytes(p.solid.to_trimesh(), fmt)
+        data = export_bytes(p.solid.for_stl().to_trimesh(), fmt)
         files[name] = data
         parts.append(
             {
@@ -74,7 +74,7 @@ def package_files(
         )
     for c in actuator.chambers:
         name = f"{prefix}{c.name}.{fmt}"
-        data = export_bytes(c.solid.to_trimesh(), fmt)
+        data = export_bytes(c.solid.for_stl().to_trimesh(), fmt)
         files[name] = data
         chambers.append(
             {
@@ -128,7 +128,7 @@ def arm_package_files(arm, *, fmt: str = "stl") -> tuple[dict[str, bytes], dict[
     files: dict[str, bytes] = {}
     entries = []
     for group, solids in groups.items():
-        body = Solid.union_all(solids).check(group)
+        body = Solid.union_all(solids).for_stl().check(group)
         data = export_bytes(body.to_trimesh(), fmt)
         files[f"{group}.{fmt}"] = data
         entries.append(
@@ -141,7 +141,7 @@ def arm_package_files(arm, *, fmt: str = "stl") -> tuple[dict[str, bytes], dict[
             }
         )
     everything = Solid.union_all(s for solids in groups.values() for s in solids)
-    files[f"arm.{fmt}"] = export_bytes(everything.to_trimesh(), fmt)
+    files[f"arm.{fmt}"] = export_bytes(everything.for_stl().to_trimesh(), fmt)
     manifest = {
         "fabkit_version": __version__,
         "arm": arm.summary(),

@@ -25,6 +25,13 @@ DEFAULT_SEGMENTS = 48
 #: small collapse to coincident vertices once meshes are stored as float32.
 MIN_FILLET_MM = 0.02
 
+#: An STL stores coordinates as IEEE single precision: two vertices closer than about
+#: ``eps32 * |x|`` become one on disk. :meth:`Solid.for_stl` collapses edges shorter than this
+#: many float32 ulps of the solid's largest coordinate (8 ulps is ~6e-5 mm at 60 mm, three
+#: orders below any printer's resolution).
+STL_COLLAPSE_ULPS = 8
+_FLOAT32_EPS = float(np.finfo(np.float32).eps)
+
 
 def _checked(manifold: m3d.Manifold, what: str) -> m3d.Manifold:
     status = manifold.status()
@@ -267,6 +274,26 @@ class Solid:
                 faces = np.asarray(mesh.tri_verts)[:, ::-1]
                 voids.append(Solid.from_arrays(verts, faces, "void shell"))
         return Solid.union_all(outer).cut_all(voids)
+
+    def for_stl(self) -> Solid:
+        """This solid with its sub-micron edges collapsed, so it stays a closed manifold once
+        stored as float32 where it lies (the frame it is written in).
+
+        Booleans of faceted curved surfaces with planes near their ends leave vertex pairs
+        ~1e-6 mm apart (a long fillet facet's diagonal crossing a wall right next to its edge);
+        moved to larger coordinates they fall into one float32 value and their triangles
+        collapse. manifold3d's ``simplify`` removes them, keeping the solid manifold and every
+        surface within the tolerance (:data:`STL_COLLAPSE_ULPS` float32 ulps of the largest
+        coordinate). Transform a solid first, then call this: the tolerance is for its frame.
+        A solid that is already sound there is returned as it is: collapsing edges can fold a
+        large, detailed part onto itself, so only the broken ones are touched.
+        """
+        if self.is_empty or self.stl_edge_defects() == 0:
+            return self
+        lo, hi = self.bounds
+        scale = max(float(np.max(np.abs(lo))), float(np.max(np.abs(hi))), 1.0)
+        tol = STL_COLLAPSE_ULPS * _FLOAT32_EPS * scale
+        return Solid(_checked(self.manifold.simplify(tol), "simplify"))
 
     def check(self, name: str = "solid") -> Solid:
         """Raise GeometryError unless this is a non-empty closed, oriented manifold that stays

@@ -99,11 +99,12 @@ class MoldPart:
         stage: str = CAST_STAGE,
         notes: str = "",
     ) -> MoldPart:
-        """A part given in the assembled frame; it is stored laid on the bed in ``orientation``."""
+        """A part given in the assembled frame; it is stored laid on the bed in ``orientation``,
+        cleaned for float32 there (:meth:`~fabkit.solid.Solid.for_stl`)."""
         to_print = print_transform(solid, orientation)
         return MoldPart(
             name,
-            solid.transform(to_print),
+            solid.transform(to_print).for_stl(),
             role,
             material,
             orientation,

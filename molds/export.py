@@ -103,11 +103,11 @@ def package_files(ms: MoldSet) -> tuple[dict[str, bytes], dict[str, Any]]:
                 files[outline] = writer(polygons)
                 parts[-1].setdefault("outline_files", []).append(outline)
     back = np.linalg.inv(ms.cast_placement)
-    files["cast.stl"] = export_bytes(ms.cast.transform(back).to_trimesh(), "stl")
+    files["cast.stl"] = export_bytes(ms.cast.transform(back).for_stl().to_trimesh(), "stl")
     chambers = []
     for name, solid in ms.chambers:
         fname = f"chambers/{name}.stl"
-        files[fname] = export_bytes(solid.transform(back).to_trimesh(), "stl")
+        files[fname] = export_bytes(solid.transform(back).for_stl().to_trimesh(), "stl")
         chambers.append(
             {
                 "name": name,

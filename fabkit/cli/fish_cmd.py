@@ -36,7 +36,7 @@ def _package(force: bool, out_dir: str) -> dict:
     files["tail/manifest.json"] = manifest_bytes(tail_manifest)
     parts = []
     for name, solid in fish_asm.assembly_solids():
-        data = export_bytes(solid.to_trimesh(), "stl")
+        data = export_bytes(solid.for_stl().to_trimesh(), "stl")
         files[f"assembly/{name}.stl"] = data
         parts.append({"name": name, "file": f"assembly/{name}.stl", "sha256": sha256_hex(data)})
     files["assembly.stl"] = export_bytes(fish_asm.assembly_mesh(), "stl")

@@ -156,3 +156,34 @@ def test_rounded_box_hull_never_leaves_coincident_vertices():
     # and the volume stays the rounded box's (sharp box minus the rounded-off edges and corners)
     sharp = np.prod(np.subtract(hi, lo))
     assert 0.97 * sharp < box.volume < sharp
+
+
+def _tetra_with_split_edge(gap: float) -> Solid:
+    """A tetrahedron whose edge (0,0,0)-(10,0,0) carries two extra vertices ``gap`` mm apart
+    at x = 5: closed and manifold, with a micro edge like those booleans leave."""
+    v = [[0, 0, 0], [10, 0, 0], [0, 10, 0], [0, 0, 10], [5, 0, 0], [5 + gap, 0, 0]]
+    faces = [[2, 1, 5], [2, 5, 4], [2, 4, 0], [3, 0, 4], [3, 4, 5], [3, 5, 1], [0, 3, 2], [1, 2, 3]]
+    return Solid.from_arrays(np.array(v, float), np.array(faces), "split tetrahedron")
+
+
+def test_for_stl_collapses_micro_edges_that_float32_would_merge():
+    solid = _tetra_with_split_edge(2e-6)
+    assert solid.stl_edge_defects() == 0  # distinct float32 values near x = 5 ...
+    moved = solid.translate((60.0, 60.0, 60.0))
+    assert moved.stl_edge_defects() > 0  # ... but one value near x = 65
+    clean = moved.for_stl()
+    assert clean.stl_edge_defects() == 0
+    clean.check("cleaned")
+    assert clean.volume == pytest.approx(moved.volume, rel=1e-9)
+
+
+def test_for_stl_keeps_features_above_its_tolerance():
+    """A 0.01 mm step is ~1e4 float32 ulps at these coordinates: it is a feature, kept."""
+    base = Solid.box((10.0, 10.0, 10.0), center=(100.0, 0.0, 0.0))
+    step = Solid.box_between((104.0, -1.0, -1.0), (105.01, 1.0, 1.0))
+    solid = base + step
+    clean = solid.for_stl()
+    assert len(clean.arrays()[0]) == len(solid.arrays()[0])
+    assert clean.volume == pytest.approx(solid.volume, rel=1e-12)
+    np.testing.assert_array_equal(clean.bounds, solid.bounds)
+    assert Solid.empty().for_stl().is_empty

@@ -210,3 +210,27 @@ def test_export_writes_the_film_outline_for_laser_cutting(tmp_path):
     assert 'width="34.800000mm"' in svg and 'height="29.000000mm"' in svg
     dxf = (out / "film" / "constraint-film.dxf").read_text()
     assert dxf.count("POLYLINE") == 1
+
+
+def test_off_round_design_stays_closed_once_stored_as_float32():
+    """A design found by fuzzing (three parameters off by a few per cent): the feed channel's
+    long fillet facets crossed the last slots' walls next to their edges, leaving vertex pairs
+    ~1e-6 mm apart, one float32 value once the pattern plate is laid at y ~ 48 mm. Parts are
+    now cleaned for float32 where they are stored (Solid.for_stl)."""
+    m = get_morphology("ribbed")
+    design = m.params_class(
+        rib_thickness=1.7835079080313103,
+        feed_channel_size=1.048262745580751,
+        constraint_thickness=7.450812659174976,
+    )
+    act = m.build(design)
+    ms = make_mold_set(act, "lamination")
+    checks = ms.report.to_dict()["checks"]
+    assert all(c["passed"] for c in checks.values()), {
+        k: c["message"] for k, c in checks.items() if not c["passed"]
+    }
+    # the raw placed chamber still has the micro edges: the cleaning is what fixed it
+    place = piece_placements(act, ms.features)["channel-layer-top"]
+    raw = act.chambers[0].solid.transform(place)
+    assert raw.stl_edge_defects() > 0
+    assert raw.for_stl().stl_edge_defects() == 0
