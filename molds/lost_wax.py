@@ -80,6 +80,9 @@ SHEET_RATIO = 0.05
 #: Notches cut for loose pieces run this far into the cast (which is cavity anyway), so their
 #: end faces never coincide with the cast's.
 NOTCH_PAST_MM = 0.5
+#: The cylindrical segment's core mandrel reaches this far out of the block's base end: a
+#: handle to pull it by (printed, so any length; 10 mm takes a grip).
+MANDREL_HANDLE_MM = 10.0
 
 #: Pour surface band: cast-surface points this close below the top face are on the open face.
 OPEN_FACE_BAND_MM = 1e-3
@@ -623,4 +626,63 @@ def _loose_pieces(cast, wax, rods, seats, embedded, actuator, layout, b_lo, b_hi
             )
         )
         notches.append(notch.transform(layout.to_pour))
+    if actuator.morphology == "cylindrical":
+        mandrel, mandrel_notch, port_wells = _cylindrical_core_pieces(
+            actuator, b_lo, b_hi, f, segments
+        )
+        pull = tuple(float(v) for v in layout.to_pour[:3, :3] @ np.array([-1.0, 0.0, 0.0]))
+        pieces.append(
+            (
+                "core-mandrel",
+                mandrel.transform(layout.to_pour),
+                pull,
+                "keeps the hollow core open and locates the inner tube and both endplates on one "
+                "axis; pulled out through the base end first",
+            )
+        )
+        notches += [s.transform(layout.to_pour) for s in (mandrel_notch, *port_wells)]
     return pieces, notches
+
+
+def _cylindrical_core_pieces(actuator, b_lo, b_hi, f: MoldFeatures, segments: int):
+    """The cylindrical segment's hollow core runs through the inner tube and both endplates,
+    and each inlet opens through the base endplate: mold material there would be locked in
+    by the inserts around it. Returns (actuator frame) the core mandrel, a round bar with a slip
+    fit in the core (``f.clearance`` on the diameter) from beyond the block's base end to half
+    a wall into its tip end, pulled out along -x; its notch (the bar grown by ``f.clearance``,
+    through the base wall); and one well per inlet hole, left open in the halves (the hole is
+    closed by the inlet tube inside and sealed by the mold wall outside, so no rubber reaches it).
+    """
+    p = actuator.params
+    c = f.clearance
+    length, ep = p.length, p.endplate_thickness
+    x_out, x_end = float(b_lo[0]) - MANDREL_HANDLE_MM, length + f.wall / 2.0
+    if x_end + c >= float(b_hi[0]):
+        raise ValidationError(
+            f"mold.wall = {f.wall:g}: the core mandrel's blind end needs the block to reach "
+            f"{x_end + c:.2f} mm past the base, it ends at {float(b_hi[0]):.2f} mm",
+            parameter="mold.wall",
+            value=f.wall,
+        )
+    r_core = p.core_diameter / 2.0
+    mandrel = Solid.cylinder(
+        r_core - c / 2.0, x_end - x_out, axis="x", base=(x_out, 0.0, 0.0), segments=segments
+    )
+    notch = Solid.cylinder(
+        r_core + c / 2.0,
+        x_end + c - x_out + 1.0,
+        axis="x",
+        base=(x_out - 1.0, 0.0, 0.0),
+        segments=segments,
+    )
+    wells = [
+        Solid.cylinder(
+            p.inlet_outer_diameter / 2.0 + c,
+            ep + 2.0 * c,
+            axis="x",
+            base=(-c, y, 0.0),
+            segments=segments,
+        )
+        for y in (p.channel_offset, -p.channel_offset)
+    ]
+    return mandrel, notch, wells

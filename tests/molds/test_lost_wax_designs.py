@@ -160,6 +160,37 @@ def test_finger_socket_insert_leaves_through_the_socket_mouth(sets):
     assert gap == pytest.approx(np.pi * ((r + c) ** 2 - r**2) * inside, rel=0.05, abs=0.1)
 
 
+@pytest.fixture(scope="module")
+def cylindrical_set():
+    return make_mold_set(_build("cylindrical"), "lost-wax")
+
+
+def test_cylindrical_by_lost_wax_passes_all_seven_checks(cylindrical_set):
+    """Its hollow core runs through the inner tube and both endplates (inserts): mold material
+    left there was locked in (the top half collided after 4.9 mm, 6 % of its volume)."""
+    report = cylindrical_set.report
+    assert report.passed, [c.message for c in report.failures]
+
+
+def test_cylindrical_core_mandrel_fills_the_hollow_core(cylindrical_set):
+    ms = cylindrical_set
+    p = ms.actuator.params
+    mandrel = ms.part("core-mandrel")
+    base_end = tuple(ms.cast_placement[:3, :3] @ np.array([-1.0, 0.0, 0.0]))
+    assert mandrel.pull_direction == pytest.approx(base_end)
+    halves = [q for q in ms.parts if q.name.startswith("outer-mold-")]
+    assert len(halves) == 2
+    assert all(mandrel.withdraw_order < q.withdraw_order for q in halves)
+    # the core, end to end, is free of mold halves and inserts, and the mandrel fills it
+    core = Solid.cylinder(p.core_diameter / 2 - 0.2, p.length, axis="x", segments=48)
+    core = core.transform(ms.cast_placement)
+    for q in halves:
+        assert (q.assembled & core).volume < 1e-6
+    assert (mandrel.assembled & core).volume == pytest.approx(core.volume, rel=1e-9)
+    for name in ("inner-layer", "endplate-base", "endplate-tip"):
+        assert (mandrel.assembled & ms.part(name).assembled).volume < 1e-6
+
+
 @pytest.mark.parametrize("name", DESIGNS)
 def test_cli_export_and_check_round_trip(tmp_path, name):
     out = tmp_path / name
