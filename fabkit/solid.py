@@ -128,6 +128,12 @@ class Solid:
 
         The profile lies in the plane normal to ``axis``; ``offset`` shifts it along the axis.
         Profile coordinates are (u, v) = (x, y) for ``z``, (y, z) for ``x`` and (z, x) for ``y``.
+
+        manifold3d's cross-section snaps profile coordinates to a fine grid (147.3 comes back
+        as 147.29999999702), while ``height`` and ``offset`` stay exact: a profile vertex meant
+        to lie on another solid's face should be drawn at a round coordinate (0) and the
+        extrusion translated there, not drawn at the face's coordinate (see the coincident
+        faces convention in docs/architecture.md).
         """
         if isinstance(polygons, np.ndarray) and polygons.ndim == 2:
             loops = [polygons]
