@@ -20,9 +20,13 @@ from __future__ import annotations
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks.timing import best_of
 from fabkit.control.dynamics import (
     KERNEL,
     AugmentedModel,
@@ -36,25 +40,6 @@ N, L, MASS = 6, 0.175, 0.13
 TARGET_RATIO = 20.0
 TARGET_CONTROL_STEP_S = 100e-6
 TARGET_FIG7_6_S = 120.0
-
-
-def best_of(fn, repeat: int = 5, min_time: float = 0.2) -> float:
-    fn()
-    number = 1
-    while True:
-        start = time.perf_counter()
-        for _ in range(number):
-            fn()
-        if time.perf_counter() - start > min_time / repeat:
-            break
-        number *= 2
-    best = float("inf")
-    for _ in range(repeat):
-        start = time.perf_counter()
-        for _ in range(number):
-            fn()
-        best = min(best, (time.perf_counter() - start) / number)
-    return best
 
 
 def rtb_robot(model: AugmentedModel):

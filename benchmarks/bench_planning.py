@@ -14,11 +14,14 @@ the forward-kinematics comparison is skipped).
 
 from __future__ import annotations
 
-import time
+import sys
 from pathlib import Path
 
 import numpy as np
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks.timing import best_of
 from fabkit.control.envelope import HullModel
 from fabkit.control.environment import load_environment
 from fabkit.control.ik import ArmKinematics, solve_ik
@@ -27,16 +30,6 @@ from fabkit.control.planning import plan_grasp, plan_whole_arm
 
 MAZE = Path(__file__).resolve().parents[1] / "examples" / "maze.json"
 L = 0.063
-
-
-def best_of(fn, repeat: int = 5, number: int = 1) -> float:
-    best = float("inf")
-    for _ in range(repeat):
-        start = time.perf_counter()
-        for _ in range(number):
-            fn()
-        best = min(best, (time.perf_counter() - start) / number)
-    return best
 
 
 def rtb_chain(n: int):
@@ -73,11 +66,15 @@ def row(name: str, ours: float, peer: float | None, peer_name: str) -> None:
 def main() -> None:
     rng = np.random.default_rng(0)
     q = rng.uniform(-1, 1, 6)
-    ours = best_of(lambda: forward_kinematics(q, [L] * 6), number=2000)
+    ours = best_of(
+        lambda: forward_kinematics(q, [L] * 6),
+    )
     try:
         robot = rtb_chain(6)
         xi = xi_of(q)
-        peer = best_of(lambda: robot.fkine(xi), number=200)
+        peer = best_of(
+            lambda: robot.fkine(xi),
+        )
         # the equivalent chain's frame: x is the chain's z; check the tip agrees (planar map)
         tip = robot.fkine(xi).t
         fk = forward_kinematics(q, [L] * 6)[-1]
