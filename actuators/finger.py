@@ -245,7 +245,6 @@ def build(params: FingerParams | None = None, *, segments: int = DEFAULT_SEGMENT
     pp = p.pleated_params()
     L, W, bl = p.length, p.width, p.base_length
     half_c = p.base_layer_thickness / 2
-    z_top = p.thickness - half_c
 
     pleats, pleat_chamber = pleated._side(pp, segments)
     pleats, pleat_chamber = pleats.translate((bl, 0, 0)), pleat_chamber.translate((bl, 0, 0))
@@ -260,7 +259,10 @@ def build(params: FingerParams | None = None, *, segments: int = DEFAULT_SEGMENT
     chamber_solid = pleat_chamber + inlet
     cut_socket = socket(p, segments, through=1.0)
 
-    block = Solid.box_between((0, -W / 2, half_c), (bl, W / 2, z_top))
+    # the block's top is the pleated body's own top face (an extrusion-profile coordinate the
+    # kernel snaps to its grid, ~1e-9 mm off thickness - half_c): an exact box top beside it
+    # left a sliver step along x = base_length (found by a mold fuzz run)
+    block = Solid.box_between((0, -W / 2, half_c), (bl, W / 2, float(pleats.bounds[1][2])))
     soft = (block + pleats).cut_all([cut_socket, chamber_solid])
 
     f_lo, f_hi = p.film_z

@@ -62,9 +62,16 @@ class Solid:
 
     @staticmethod
     def box_between(lo: Sequence[float], hi: Sequence[float]) -> Solid:
-        """Axis-aligned box spanning corners ``lo`` to ``hi``."""
+        """Axis-aligned box spanning corners ``lo`` to ``hi``, its faces at exactly those
+        coordinates. (A centred box of size ``hi - lo`` moved to ``(lo + hi) / 2`` has them a few
+        ulps off, so a face placed on another solid's face at ``lo`` or ``hi`` left slivers: a
+        fuzzed finger's base block bottom sat 3 ulps above the base layer's top.)"""
         lo_a, hi_a = np.asarray(lo, float), np.asarray(hi, float)
-        return Solid.box(hi_a - lo_a, (lo_a + hi_a) / 2.0)
+        if np.any(hi_a - lo_a <= 0):
+            raise GeometryError(f"box size must be positive, got {tuple(hi_a - lo_a)}")
+        unit = m3d.Manifold.cube((1.0, 1.0, 1.0))
+        cube = unit.warp_batch(lambda pts: np.where(np.asarray(pts) > 0.5, hi_a, lo_a))
+        return Solid(_checked(cube, "box"))
 
     @staticmethod
     def cylinder(

@@ -355,11 +355,21 @@ def _sensor_inserts(actuator: Actuator, place, segments: int):
     constraint film before the second pour, so the pockets are never open to the mold."""
     if actuator.morphology != "finger":
         return []
-    from fabkit.actuators.finger import sensor_pockets
+    from fabkit.actuators.finger import POCKET_STEP_MM, sensor_pockets
 
+    # Each sensor is the pocket the actuator left (its box grown into the base layer and the
+    # film, less both), not the pocket rebuilt here: rebuilt at the mold's ``segments`` the seat
+    # was another polygon than the one cut from the base layer, touching it at every other
+    # vertex (16 defective edges in the top half of a 48-segment finger molded at 32).
+    solid_of = {part.name: part.solid for part in actuator.parts}
+    filled = solid_of["base-layer"] + solid_of["constraint-film"]
+    g = POCKET_STEP_MM / 4  # under the thinnest film (0.05 mm): the grown box ends inside it
     out = []
-    for name, solid in sensor_pockets(actuator.params, segments).items():
+    for name, pocket in sensor_pockets(actuator.params, segments).items():
+        lo, hi = pocket.bounds
+        grown = Solid.box_between(lo - g, hi + g)
         sensor = name.removesuffix("-pocket").removesuffix("-seat")
+        solid = (grown - filled).without_slivers()
         out.append((_Insert(sensor, f"{sensor} sensor", "insert"), place(solid)))
     return out
 

@@ -2,6 +2,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from fabkit.errors import GeometryError
 from fabkit.solid import Solid, min_gap, rounded_box
@@ -187,3 +189,20 @@ def test_for_stl_keeps_features_above_its_tolerance():
     assert clean.volume == pytest.approx(solid.volume, rel=1e-12)
     np.testing.assert_array_equal(clean.bounds, solid.bounds)
     assert Solid.empty().for_stl().is_empty
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(st.floats(-500.0, 500.0, allow_nan=False), min_size=3, max_size=3),
+    st.lists(st.floats(1e-3, 300.0, allow_nan=False), min_size=3, max_size=3),
+)
+def test_box_between_puts_its_faces_exactly_at_the_corners(lo, size):
+    """A face placed on another solid's face must land on that very float: a centred box moved
+    to (lo + hi) / 2 was up to 3 ulps off (slivers in fuzzed finger and ribbed molds)."""
+    lo = np.array(lo)
+    hi = lo + np.array(size)
+    box = Solid.box_between(lo, hi)
+    verts = np.asarray(box.manifold.to_mesh64().vert_properties)[:, :3]  # the kernel's float64
+    np.testing.assert_array_equal(box.bounds, [lo, hi])
+    for axis in range(3):
+        assert set(np.unique(verts[:, axis])) <= {lo[axis], hi[axis]}

@@ -374,3 +374,26 @@ def test_fish_tail_molds_off_round_numbers_verify(kw):
 )
 def test_more_fish_tail_molds_off_round_numbers_verify(kw):
     assert _fish_molds_verify(kw)
+
+
+# Designs from a lost-wax fuzz of the finger and the ribbed segment (110 of 180 fuzzed fingers
+# failed before). Causes, fixed at the source: Solid.box_between put faces up to 3 ulps off
+# its corners; the finger's base block top was an exact box face beside the pleats' grid-snapped
+# profile top; the finger's sensor inserts were rebuilt at the mold's segment count, another
+# polygon than the pocket cut at the actuator's.
+FUZZED_LOST_WAX = (
+    ("finger", dict(base_layer_thickness=3.7358745868523235), 48),
+    ("ribbed", dict(constraint_thickness=7.291141204232857), 48),
+    ("finger", {}, 32),
+)
+
+
+@pytest.mark.parametrize(
+    ("name", "kw", "segments"), FUZZED_LOST_WAX, ids=["finger-base", "ribbed-constraint", "32"]
+)
+def test_fuzzed_lost_wax_designs_verify(name, kw, segments):
+    m = get_morphology(name)
+    act = m.build(m.params_class(**kw))
+    assert act.check() == []
+    report = make_mold_set(act, "lost-wax", segments=segments).report
+    assert report.passed, [c.message for c in report.failures]
