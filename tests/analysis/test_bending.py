@@ -250,3 +250,26 @@ def test_span_moment_matches_the_fem_beam(models):
     assert blocked.blocking_force_N[0] == pytest.approx(
         m.blocking_force_per_moment(1.0) * moment[0], rel=0.03
     )
+
+
+@pytest.mark.parametrize("name", MORPHS)
+def test_angle_per_plate_force_is_set_by_the_beam_alone(models, name):
+    """theta / F at one pressure (free angle over blocked plate force) is
+    (L_c / EI_c) c (a_out + a_in c) / (a_M c): the moment cancels, so no pressure law can
+    change it, only the stiffening c(p) (ribs and pleats have none). This is why the thesis'
+    'cylindrical bends least AND blocks hardest at equal energy' asks for F_cyl / F_rib inside
+    a narrow window (test_characterize)."""
+    model = models[name]
+    curve = bending_curve(model, 200e3, max_angle_rad=math.inf)
+    # span compliance relative to rest, from the curve's actuation stiffness EI = L EI_c / L_c
+    c = model.chamber_EI_Nm2 * model.length_m / (curve.EI_Nm2 * model.chamber_span_m)
+    expected = (
+        model.chamber_span_m
+        / model.chamber_EI_Nm2
+        * (model.tip_compliance_outside_m_per_N + model.tip_compliance_in_span_m_per_N * c)
+        / model.tip_deflection_per_moment_m_per_Nm
+    )
+    ratio = curve.angle_rad[1:] / curve.blocking_force_n[1:]
+    np.testing.assert_allclose(ratio, expected[1:], rtol=1e-9)
+    if not model.tube_along_axis:
+        assert np.ptp(ratio) < 1e-9 * ratio[0]  # no stiffening: one number

@@ -122,8 +122,10 @@ def test_equal_energy_cylindrical_bends_least_everywhere(results):
     strict=True,
     reason="the ribbed slots' end walls (79 mm^2 against the channel's 6 mm^2, which grows x16 "
     "by the fit's strain limit) give the ribbed segment the larger moment at every shared "
-    "energy, and the plate force 3M/(2L) of a blocked beam does not depend on EI: the "
-    "stiffening the thesis credits cannot raise it in this model",
+    "energy. Both halves of the finding together need 1 < F_cyl / F_rib < (theta/F)_rib / "
+    "(theta/F)_cyl, where theta/F (free angle over plate force at one pressure) is set by the "
+    "beams' stiffness alone, whatever the pressure law: 0.672 rad/N ribbed, 0.655 -> 0.574 "
+    "cylindrical, a window of 3-17 % (docs/reproductions.md)",
 )
 def test_equal_energy_cylindrical_blocks_hardest(results):
     for e in _energies(results, "blocking_energy_j"):
