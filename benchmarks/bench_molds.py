@@ -1,12 +1,12 @@
 """Mold-set time per stage (generate, verify, export) for each morphology and process.
 
 Run: ``python benchmarks/bench_molds.py``. For each default design and each registered process
-that can make it (lost wax can make any cavity, so only the morphologies issue 3 names are run
-with it), prints the best of REPEATS runs of each stage, the total beside the target (a full mold
-set with verification under 2 s per default design, issue 3) and their ratio, and whether all
-seven checks passed. Processes whose module is not installed yet are listed as unavailable. The
-build sheet (numbers and BUILD.md, without the matplotlib previews) is timed as an extra column
-outside the target.
+that can make it (lost wax can make any chamber with a port, so only the morphologies issue 3
+names are run with it), prints the best of REPEATS runs of each stage, the total beside the
+target (a full mold set with verification under 2 s per default design, issue 3) and their
+ratio, and whether all seven checks passed. Processes whose module is not installed yet are
+listed as unavailable. The build sheet (numbers and BUILD.md, without the matplotlib previews)
+is timed as an extra column outside the target.
 """
 
 from __future__ import annotations

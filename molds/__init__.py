@@ -77,7 +77,7 @@ REGISTRY: dict[str, Process] = {
         "3.3.3 (Process 3.3)",
         "lost_wax",
         (ANY,),
-        "any cavity: a wax core on a support rod, melted out after casting",
+        "any chamber with a port: a wax core on a support rod, melted out through the port",
     ),
 }
 

@@ -80,6 +80,10 @@ SHEET_RATIO = 0.05
 #: Notches cut for loose pieces run this far into the cast (which is cavity anyway), so their
 #: end faces never coincide with the cast's.
 NOTCH_PAST_MM = 0.5
+#: A blind chamber's support rod is this fraction of its passage's radius (the wax around it is
+#: then half the radius thick) and stops this many passage diameters short of the far end.
+BLIND_ROD_RATIO = 0.5
+BLIND_ROD_COVER = 1.0
 #: The cylindrical segment's core mandrel reaches this far out of the block's base end: a
 #: handle to pull it by (printed, so any length; 10 mm takes a grip).
 MANDREL_HANDLE_MM = 10.0
@@ -127,10 +131,13 @@ def make(
     chambers = tuple((c.name, place(c.solid)) for c in actuator.chambers)
 
     rods, notes = [], []
+    held = Solid.union_all([cast, *(s for _, s in embedded)]).bounds
     for c in actuator.chambers:
-        rod = _support_rod(c, to_pour, f, segments)
+        if not c.ports:
+            raise _portless(actuator, c)
+        rod = _support_rod(c, to_pour, f, segments) or _blind_rod(c, to_pour, held, f, segments)
         if rod is None:
-            notes.append(f"{c.name}: no straight through-passage, the wax core has no rod")
+            notes.append(f"{c.name}: no straight passage at a port, the wax core has no rod")
         else:
             rods.append(rod)
     rod_solids = [r[0] for r in rods]
@@ -430,6 +437,51 @@ def _support_rod(chamber: Chamber, to_pour: np.ndarray, f: MoldFeatures, segment
             rod = axis_cylinder(radius, start, -da, length + 2 * f.seat_depth, segments)
             pull = tuple(float(v) for v in db) if pb.kind == "plug" else tuple(map(float, da))
             return rod, pull, chamber.name, (pa.name, pb.name)
+    return None
+
+
+def _portless(actuator: Actuator, chamber: Chamber) -> ValidationError:
+    from . import processes_for  # the registry imports this module lazily
+
+    others = [p for p in processes_for(actuator.morphology) if p != "lost-wax"]
+    return ValidationError(
+        f"process = 'lost-wax': {chamber.name} of this {actuator.morphology} design has no port, "
+        "so its wax core could neither stand on a support rod nor be melted out",
+        parameter="process",
+        value="lost-wax",
+        hint=f"use --process {' or '.join(others)}" if others else None,
+    )
+
+
+def _blind_rod(chamber: Chamber, to_pour: np.ndarray, held, f: MoldFeatures, segments: int):
+    """A support rod for a blind chamber (one inlet, no passage through): a thinner rod
+    (:data:`BLIND_ROD_RATIO` of the passage) from :data:`BLIND_ROD_COVER` passage diameters short
+    of the chamber's far end, out through the port and past everything held in the mold
+    (``held``: bounds of cast and inserts) into a seat ``f.seat_depth`` deep. The wax stands on
+    it in the core mold and the cast, and drains through the port once it is pulled. Same
+    return as :func:`_support_rod`, or None when the passage is not straight along an axis."""
+    rot, shift = to_pour[:3, :3], to_pour[:3, 3]
+    solid = chamber.solid.transform(to_pour)
+    verts, _ = solid.arrays()
+    corners = np.array([[x, y, z] for x in held[:, 0] for y in held[:, 1] for z in held[:, 2]])
+    for port in chamber.ports:
+        if port.kind == "plug":
+            continue
+        x = rot @ np.asarray(port.position, float) + shift
+        d = rot @ np.asarray(port.direction, float)  # outward
+        try:
+            centre, radius = _passage_section(solid, x - d * port.diameter / 2, d)
+        except GeometryError:
+            continue
+        centre = np.round(centre, SNAP_DECIMALS)
+        depth = float(np.max((verts - centre) @ -d))  # port to the chamber's far end
+        inner = depth - BLIND_ROD_COVER * 2 * radius
+        if inner < 2 * radius:
+            continue
+        outer = float(np.max((corners - centre) @ d)) + f.seat_depth
+        start = centre - d * inner
+        rod = axis_cylinder(BLIND_ROD_RATIO * radius, start, d, inner + outer, segments)
+        return rod, tuple(float(v) for v in d), chamber.name, (port.name,)
     return None
 
 

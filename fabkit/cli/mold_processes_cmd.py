@@ -27,7 +27,11 @@ def processes(as_json: bool) -> None:
     if as_json:
         emit_json(rows)
         return
+    accepts = {r["name"]: ", ".join(r["accepts"]).replace("*", "any design") for r in rows}
+    width = max(len(a) for a in accepts.values())
     for r in rows:
         state = "" if r["available"] else "  (not available yet)"
-        accepts = ", ".join(r["accepts"]).replace("*", "any cavity")
-        click.echo(f"{r['name']:<16} thesis {r['section']:<20} {accepts:<12} {r['summary']}{state}")
+        click.echo(
+            f"{r['name']:<16} thesis {r['section']:<20} {accepts[r['name']]:<{width}}  "
+            f"{r['summary']}{state}"
+        )

@@ -191,6 +191,38 @@ def test_cylindrical_core_mandrel_fills_the_hollow_core(cylindrical_set):
         assert (mandrel.assembled & ms.part(name).assembled).volume < 1e-6
 
 
+def test_cylindrical_wax_cores_stand_on_blind_rods(cylindrical_set):
+    """Each channel is blind (one inlet): a rod half its radius enters through the inlet, runs
+    to a channel diameter short of the far end and is pulled out through the inlet, which the
+    wax then drains through."""
+    ms = cylindrical_set
+    p = ms.actuator.params
+    r_ch = p.channel_diameter / 2
+    inlet = tuple(ms.cast_placement[:3, :3] @ np.array([-1.0, 0.0, 0.0]))
+    for name, chamber in ms.chambers:
+        side = name.removeprefix("chamber-")
+        rod = ms.part(f"support-rod-{side}")
+        assert rod.pull_direction == pytest.approx(inlet)
+        inside = (rod.assembled & chamber).volume / (np.pi * (r_ch / 2) ** 2)
+        assert inside == pytest.approx(p.channel_length - p.channel_diameter, rel=0.02)
+        wax = ms.part(f"wax-core-{side}").assembled
+        assert (wax & rod.assembled).volume < 1e-6
+        filled = (wax + rod.assembled) & chamber
+        assert filled.volume == pytest.approx(chamber.volume, rel=0.01)
+        halves = [q for q in ms.parts if q.name.startswith("outer-mold-")]
+        assert all(rod.withdraw_order > q.withdraw_order for q in halves)
+
+
+def test_lost_wax_refuses_a_chamber_without_a_port():
+    """The ribbed segment's channels are pierced after casting (Process 3.1 step 9): a wax core
+    there could be neither held nor melted out."""
+    from fabkit.errors import ValidationError
+
+    with pytest.raises(ValidationError, match="no port") as err:
+        make_mold_set(_build("ribbed"), "lost-wax")
+    assert err.value.hint == "use --process lamination"
+
+
 @pytest.mark.parametrize("name", DESIGNS)
 def test_cli_export_and_check_round_trip(tmp_path, name):
     out = tmp_path / name
@@ -383,14 +415,11 @@ def test_more_fish_tail_molds_off_round_numbers_verify(kw):
 # polygon than the pocket cut at the actuator's.
 FUZZED_LOST_WAX = (
     ("finger", dict(base_layer_thickness=3.7358745868523235), 48),
-    ("ribbed", dict(constraint_thickness=7.291141204232857), 48),
     ("finger", {}, 32),
 )
 
 
-@pytest.mark.parametrize(
-    ("name", "kw", "segments"), FUZZED_LOST_WAX, ids=["finger-base", "ribbed-constraint", "32"]
-)
+@pytest.mark.parametrize(("name", "kw", "segments"), FUZZED_LOST_WAX, ids=["finger-base", "32"])
 def test_fuzzed_lost_wax_designs_verify(name, kw, segments):
     m = get_morphology(name)
     act = m.build(m.params_class(**kw))
