@@ -40,7 +40,9 @@ WALL_SEARCH_MM = 5.0
 
 @dataclass(frozen=True, eq=False)
 class Part:
-    """A solid made of one material with one role."""
+    """A solid made of one material with one role. Parts and chambers keep their solid as an
+    STL stores it (:meth:`~fabkit.solid.Solid.for_stl`): a boolean of a long faceted fillet
+    can leave vertex pairs ~1e-7 mm apart that float32 merges (fuzzed ribbed feed channels)."""
 
     name: str
     solid: Solid
@@ -50,6 +52,7 @@ class Part:
     def __post_init__(self) -> None:
         if self.role not in PART_ROLES:
             raise GeometryError(f"part {self.name}: unknown role {self.role!r}")
+        object.__setattr__(self, "solid", self.solid.for_stl())
 
 
 @dataclass(frozen=True)
@@ -76,6 +79,9 @@ class Chamber:
     solid: Solid
     direction: tuple[float, float, float]
     ports: tuple[Port, ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "solid", self.solid.for_stl())
 
     @property
     def volume_ml(self) -> float:

@@ -113,3 +113,27 @@ def test_material_totals_add_up(default_actuators, name):
         sum(p.solid.volume for p in act.parts)
     )
     assert sum(t["mass_g"] for t in totals.values()) == pytest.approx(act.mass_g)
+
+
+#: Ribbed designs from a fuzz run: the feed channel's hull-of-spheres fillet kept a zero-area
+#: triangle along its length, which the slot walls cut into vertex pairs ~1e-7 mm apart; the
+#: channel layers and chambers had 6 defective edges once stored as float32 (and would not
+#: export). Parts and chambers are now kept as an STL stores them (Solid.for_stl).
+RIBBED_FUZZED = (
+    dict(rib_thickness=1.8308665227034862, fillet=0.2801772400318035),
+    dict(
+        channel_length=24.34667359031574,
+        feed_channel_size=1.008315601690834,
+        constraint_thickness=7.021068519462158,
+        fillet=0.2807467855062635,
+    ),
+)
+
+
+@pytest.mark.parametrize("kw", RIBBED_FUZZED, ids=["rib", "channel"])
+def test_fuzzed_ribbed_designs_are_sound(kw):
+    m = REGISTRY["ribbed"]
+    act = m.build(m.params_class(**kw))
+    assert act.check() == []
+    for item in [*act.parts, *act.chambers]:
+        assert item.solid.stl_edge_defects() == 0, item.name
