@@ -131,7 +131,8 @@ def make(
     chambers = tuple((c.name, place(c.solid)) for c in actuator.chambers)
 
     rods, notes = [], []
-    held = Solid.union_all([cast, *(s for _, s in embedded)]).bounds
+    boxes = [cast.bounds, *(s.bounds for _, s in embedded)]
+    held = np.array([np.min([b[0] for b in boxes], axis=0), np.max([b[1] for b in boxes], axis=0)])
     for c in actuator.chambers:
         if not c.ports:
             raise _portless(actuator, c)
@@ -689,6 +690,8 @@ def _loose_pieces(cast, wax, rods, seats, embedded, actuator, layout, b_lo, b_hi
         )
         notches.append(notch.transform(layout.to_pour))
     if actuator.morphology == "cylindrical":
+        if abs(layout.to_pour[0, 0] - 1.0) > 1e-12:
+            raise GeometryError("the core mandrel assumes a pour frame turned about x only")
         mandrel, mandrel_notch, port_wells = _cylindrical_core_pieces(
             actuator, b_lo, b_hi, f, segments
         )
@@ -712,8 +715,10 @@ def _cylindrical_core_pieces(actuator, b_lo, b_hi, f: MoldFeatures, segments: in
     by the inserts around it. Returns (actuator frame) the core mandrel, a round bar with a slip
     fit in the core (``f.clearance`` on the diameter) from beyond the block's base end to half
     a wall into its tip end, pulled out along -x; its notch (the bar grown by ``f.clearance``,
-    through the base wall); and one well per inlet hole, left open in the halves (the hole is
-    closed by the inlet tube inside and sealed by the mold wall outside, so no rubber reaches it).
+    through the base wall); and one well per inlet hole, left open in the halves around the
+    blind support rod that enters there (the hole is closed by the inlet tube inside and by the
+    mold wall outside, so no rubber reaches it). The pour frame turns the segment about x at
+    most, so the block's x extent ``b_lo[0]``, ``b_hi[0]`` is the actuator's.
     """
     p = actuator.params
     c = f.clearance
