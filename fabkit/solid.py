@@ -393,6 +393,9 @@ def overlap_volume(a: Solid, b: Solid) -> float:
 #: Finer sphere tessellations (two segments each) tried when a rounded box's hull comes out
 #: with coincident vertices (see :func:`rounded_box`).
 ROUNDED_BOX_RETRIES = 3
+#: A sphere vertex this fraction of the radius past an axis plane still counts as on it (the
+#: kernel puts equator vertices at cos(pi / 2) ~ 6e-17 of the radius).
+OCTANT_TOL = 1e-12
 
 
 def rounded_box(
@@ -413,14 +416,21 @@ def rounded_box(
     # into a non-manifold edge). Such a hull is rebuilt with a slightly finer sphere.
     base = max(8, int(segments) // 2 * 2)
     for extra in range(0, 2 * ROUNDED_BOX_RETRIES + 1, 2):
-        sphere = m3d.Manifold.sphere(r, base + extra)
-        corners = [
-            sphere.translate((x, y, z))
-            for x in (lo_a[0] + r, hi_a[0] - r)
-            for y in (lo_a[1] + r, hi_a[1] - r)
-            for z in (lo_a[2] + r, hi_a[2] - r)
+        mesh = m3d.Manifold.sphere(r, base + extra).to_mesh64()
+        sphere = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
+        # Each corner gives only its outward octant of the sphere: the rest lie on the hull's
+        # long edges between two corners (a vertex and its mirror image share two
+        # coordinates), and the kernel's hull kept them as zero-area triangles the length of
+        # the box, which a wall cutting the box turned into vertex pairs ~1e-7 mm apart (fuzzed
+        # ribbed feed channels). The hull of the outward octants is the same solid.
+        points = [
+            sphere[np.all(sphere * (sx, sy, sz) >= -OCTANT_TOL * r, axis=1)] + (cx, cy, cz)
+            for sx, cx in ((-1, lo_a[0] + r), (1, hi_a[0] - r))
+            for sy, cy in ((-1, lo_a[1] + r), (1, hi_a[1] - r))
+            for sz, cz in ((-1, lo_a[2] + r), (1, hi_a[2] - r))
         ]
-        box = Solid(_checked(m3d.Manifold.batch_hull(corners), "rounded box"))
+        hull = m3d.Manifold.hull_points(np.concatenate(points))
+        box = Solid(_checked(hull, "rounded box"))
         if box.stl_edge_defects() == 0:
             return box
     raise GeometryError(

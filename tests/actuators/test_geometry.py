@@ -115,10 +115,11 @@ def test_material_totals_add_up(default_actuators, name):
     assert sum(t["mass_g"] for t in totals.values()) == pytest.approx(act.mass_g)
 
 
-#: Ribbed designs from a fuzz run: the feed channel's hull-of-spheres fillet kept a zero-area
-#: triangle along its length, which the slot walls cut into vertex pairs ~1e-7 mm apart; the
-#: channel layers and chambers had 6 defective edges once stored as float32 (and would not
-#: export). Parts and chambers are now kept as an STL stores them (Solid.for_stl).
+#: Ribbed designs from fuzz runs: the feed channel's hull-of-spheres fillet kept zero-area
+#: triangles along its length, which the slot walls cut into vertex pairs ~1e-7 mm apart; the
+#: channel layers and chambers had 6-12 defective edges once stored as float32 (and would not
+#: export). Parts and chambers are now kept as an STL stores them (Solid.for_stl), and
+#: rounded_box hulls only the spheres' outward octants (the last design, +-15 %, needed that).
 RIBBED_FUZZED = (
     dict(rib_thickness=1.8308665227034862, fillet=0.2801772400318035),
     dict(
@@ -127,10 +128,19 @@ RIBBED_FUZZED = (
         constraint_thickness=7.021068519462158,
         fillet=0.2807467855062635,
     ),
+    dict(
+        width=35.91413352592124,
+        thickness=20.331461543829665,
+        channel_width=2.788965130854436,
+        channel_thickness=1.0677322851400435,
+        feed_channel_size=1.132111512137505,
+        supply_tube_od=1.633071825992926,
+        fillet=0.28423599640602987,
+    ),
 )
 
 
-@pytest.mark.parametrize("kw", RIBBED_FUZZED, ids=["rib", "channel"])
+@pytest.mark.parametrize("kw", RIBBED_FUZZED, ids=["rib", "channel", "wide"])
 def test_fuzzed_ribbed_designs_are_sound(kw):
     m = REGISTRY["ribbed"]
     act = m.build(m.params_class(**kw))

@@ -206,3 +206,22 @@ def test_box_between_puts_its_faces_exactly_at_the_corners(lo, size):
     np.testing.assert_array_equal(box.bounds, [lo, hi])
     for axis in range(3):
         assert set(np.unique(verts[:, axis])) <= {lo[axis], hi[axis]}
+
+
+def test_rounded_box_hull_has_no_zero_area_triangles():
+    """Only the spheres' outward octants are hulled: the kernel's hull of whole spheres kept
+    the inner ones' vertices on its long edges as zero-area triangles spanning the box (this
+    one is a fuzzed ribbed segment's feed channel, whose slot walls then cut them into vertex
+    pairs ~1e-7 mm apart)."""
+    r = 0.2801772400318035
+    lo, hi = (1.9148008637790817, 11.6, 3.189645519936393), (35.88519913622092, 12.6, 4.75)
+    box = rounded_box(lo, hi, r, segments=48)
+    verts, faces = box.arrays()
+    tri = verts[faces]
+    area = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    assert area.min() > 1e-6
+    # and it is the same solid: the box minus its rounded-off edges and corners
+    ext = np.subtract(hi, lo)
+    edges = (4 - np.pi) * r**2 * (ext.sum() - 6 * r)  # 4 edges per axis, r^2 (1 - pi/4) each
+    corners = 8 * (r**3 - np.pi * r**3 / 6)  # 8 corner cubes minus their sphere octants
+    assert box.volume == pytest.approx(np.prod(ext) - edges - corners, rel=2e-3)
