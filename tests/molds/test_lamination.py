@@ -213,10 +213,11 @@ def test_export_writes_the_film_outline_for_laser_cutting(tmp_path):
 
 
 def test_off_round_design_stays_closed_once_stored_as_float32():
-    """A design found by fuzzing (three parameters off by a few per cent): the feed channel's
-    long fillet facets crossed the last slots' walls next to their edges, leaving vertex pairs
-    ~1e-6 mm apart, one float32 value once the pattern plate is laid at y ~ 48 mm. Parts are
-    now cleaned for float32 where they are stored (Solid.for_stl)."""
+    """A design found by fuzzing (three parameters off by a few per cent): the slot walls cut
+    the feed channel's fillet next to zero-area hull triangles, leaving vertex pairs ~1e-6 mm
+    apart, one float32 value once the pattern plate is laid at y ~ 48 mm. Parts are now
+    cleaned for float32 where they are stored (Solid.for_stl), and rounded_box no longer
+    leaves those triangles."""
     m = get_morphology("ribbed")
     design = m.params_class(
         rib_thickness=1.7835079080313103,
@@ -229,8 +230,8 @@ def test_off_round_design_stays_closed_once_stored_as_float32():
     assert all(c["passed"] for c in checks.values()), {
         k: c["message"] for k, c in checks.items() if not c["passed"]
     }
-    # the raw placed chamber still has the micro edges: the cleaning is what fixed it
+    # and at the source: the feed channel's hull has no zero-area triangles left to cut
+    # (rounded_box), so the chamber moved to the plate is sound without cleaning
     place = piece_placements(act, ms.features)["channel-layer-top"]
     raw = act.chambers[0].solid.transform(place)
-    assert raw.stl_edge_defects() > 0
-    assert raw.for_stl().stl_edge_defects() == 0
+    assert raw.stl_edge_defects() == 0
