@@ -60,7 +60,7 @@ def package_files(
     parts, chambers = [], []
     for p in actuator.parts:
         name = f"{prefix}{p.name}.{fmt}"
-        data = export_bytes(p.solid.for_stl().to_trimesh(), fmt)
+        data = export_bytes(p.solid.to_trimesh(), fmt)
         files[name] = data
         parts.append(
             {
@@ -74,7 +74,7 @@ def package_files(
         )
     for c in actuator.chambers:
         name = f"{prefix}{c.name}.{fmt}"
-        data = export_bytes(c.solid.for_stl().to_trimesh(), fmt)
+        data = export_bytes(c.solid.to_trimesh(), fmt)
         files[name] = data
         chambers.append(
             {

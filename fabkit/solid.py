@@ -329,8 +329,13 @@ class Solid:
 
         Each directed edge must occur exactly once and its reverse exactly once. (Two vertices
         at one position joined only at that point, a pinched vertex, is allowed: every edge
-        stays shared by two oppositely oriented triangles.)
+        stays shared by two oppositely oriented triangles.) Counted once per solid: ``for_stl``
+        and ``check`` both ask.
         """
+        return self._stl_edge_defects
+
+    @cached_property
+    def _stl_edge_defects(self) -> int:
         verts, faces = self.arrays()
         if len(faces) == 0:
             return 0
