@@ -103,6 +103,7 @@ def make(
             "has none",
             parameter="process",
             value="lost-wax",
+            hint=f"its parts are printed as they are: fabkit actuator export {actuator.morphology}",
         )
     layout = _layout(actuator)
     to_pour = layout.to_pour

@@ -223,6 +223,16 @@ def test_lost_wax_refuses_a_chamber_without_a_port():
     assert err.value.hint == "use --process lamination"
 
 
+def test_lost_wax_refuses_a_design_without_a_chamber():
+    """The hand is a printed palm (its fingers are finger designs): nothing to cast."""
+    from fabkit.errors import ValidationError
+
+    with pytest.raises(ValidationError, match="has none") as err:
+        make_mold_set(_build("hand"), "lost-wax")
+    assert err.value.parameter == "process"
+    assert "fabkit actuator export hand" in err.value.hint
+
+
 @pytest.mark.parametrize("name", DESIGNS)
 def test_cli_export_and_check_round_trip(tmp_path, name):
     out = tmp_path / name

@@ -1,0 +1,106 @@
+"""Seeded design fuzzing: perturbed designs of every morphology still give sound solids and a mold
+set that passes all its checks, by every process that can make them, and every exported STL
+reloads as a closed, consistently oriented mesh.
+
+Each design scales about 40 % of its morphology's float parameters by a factor in
+[1 - SPREAD, 1 + SPREAD] (the draw is seeded by name, so a failure names a design that can be
+rebuilt); draws the parameter validation refuses are redrawn. These runs found seven geometry
+defects (docs/architecture.md, Conventions); each also has its own reduced regression test.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import random
+
+import pytest
+import trimesh
+
+from fabkit.actuators import REGISTRY, get_morphology
+from fabkit.errors import ValidationError
+from fabkit.meshio import merge_exact
+from fabkit.molds import processes_for
+from fabkit.molds.export import make_mold_set, package_files
+
+#: Relative spread of a perturbed parameter (the +-15 % pass of the fuzz campaign).
+SPREAD = 0.15
+#: Share of the float parameters a design perturbs.
+SHARE = 0.4
+#: Designs per (morphology, process) pair; each costs ~2 s at the test's segment count. A stress
+#: run raises it: ``FABKIT_FUZZ_DESIGNS=50 python -m pytest tests/molds/test_fuzzed_designs.py``.
+DESIGNS = int(os.environ.get("FABKIT_FUZZ_DESIGNS", "3"))
+SEGMENTS = 32
+MAX_DRAWS = 100
+
+#: Lost wax needs a port on every chamber (the ribbed channels are pierced after casting) and
+#: the hand is an assembly of fingers with no chamber of its own: both are refused (tested in
+#: test_lost_wax_designs.py). The ribbed designs are fuzzed by lamination, the hand's palm at
+#: the actuator level.
+REFUSED = {("ribbed", "lost-wax"), ("hand", "lost-wax")}
+
+PAIRS = [
+    (name, proc) for name in REGISTRY for proc in processes_for(name) if (name, proc) not in REFUSED
+]
+
+
+def fuzzed_design(name: str, index: int):
+    """The ``index``-th valid perturbed design of morphology ``name``: (params dict, actuator)."""
+    morph = get_morphology(name)
+    defaults = {k: v for k, v in morph.params_class().to_dict().items() if isinstance(v, float)}
+    rng = random.Random(f"fabkit-fuzz/{name}/{index}")
+    for _ in range(MAX_DRAWS):
+        kw = {
+            k: v * rng.uniform(1.0 - SPREAD, 1.0 + SPREAD)
+            for k, v in defaults.items()
+            if rng.random() < SHARE
+        }
+        try:
+            return kw, morph.build(morph.params_class(**kw))
+        except ValidationError:
+            continue
+    raise AssertionError(f"{name}: no valid design in {MAX_DRAWS} draws")
+
+
+def _reloaded_is_sound(data: bytes) -> bool:
+    mesh = merge_exact(trimesh.load(io.BytesIO(data), file_type="stl", process=False))
+    return mesh.is_watertight and mesh.is_winding_consistent and mesh.volume > 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("index", range(DESIGNS))
+@pytest.mark.parametrize(("name", "process"), PAIRS)
+def test_fuzzed_design_molds_pass_every_check(name, process, index):
+    kw, act = fuzzed_design(name, index)
+    assert act.check() == [], kw
+    ms = make_mold_set(act, process, segments=SEGMENTS)
+    failures = {c.name: c.message for c in ms.report.checks if not c.passed}
+    assert not failures, (kw, failures)
+    files, _ = package_files(ms)
+    unsound = [
+        f for f, data in files.items() if f.endswith(".stl") and not _reloaded_is_sound(data)
+    ]
+    assert not unsound, (kw, unsound)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("index", range(2 * DESIGNS))
+def test_fuzzed_hand_is_sound(index):
+    kw, act = fuzzed_design("hand", index)
+    assert act.check() == [], kw
+    for item in [*act.parts, *act.chambers]:
+        data = item.solid.for_stl().to_trimesh().export(file_type="stl")
+        assert _reloaded_is_sound(data), (kw, item.name)
+
+
+def test_fuzzed_designs_are_reproducible_and_perturbed():
+    """The draw is seeded by name: the same index rebuilds the same design, and it differs from
+    the default (so the fuzz cannot silently test the default design only)."""
+    kw1, _ = fuzzed_design("cylindrical", 0)
+    kw2, _ = fuzzed_design("cylindrical", 0)
+    assert kw1 == kw2
+    defaults = get_morphology("cylindrical").params_class().to_dict()
+    assert kw1, "no parameter perturbed"
+    assert all(v != defaults[k] for k, v in kw1.items())
+    kw_other, _ = fuzzed_design("cylindrical", 1)
+    assert kw_other != kw1
