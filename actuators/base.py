@@ -248,7 +248,8 @@ class Actuator:
     # ---- checks -------------------------------------------------------------------------
     def check(self) -> list[str]:
         """Problems found on the geometry (empty when sound): every part and chamber a closed
-        manifold, parts pairwise disjoint, chambers disjoint from parts and enclosed by them."""
+        manifold, parts pairwise disjoint, chambers pairwise disjoint (two overlapping chambers
+        would be one cavity), disjoint from parts and enclosed by them."""
         problems: list[str] = []
         for item in [*self.parts, *self.chambers]:
             try:
@@ -263,6 +264,11 @@ class Actuator:
                 v = (a.solid & b.solid).volume
                 if v > OVERLAP_TOL_MM3:
                     problems.append(f"parts {a.name} and {b.name} overlap by {v:.4g} mm^3")
+        for i, a in enumerate(self.chambers):
+            for b in self.chambers[i + 1 :]:
+                v = (a.solid & b.solid).volume
+                if v > OVERLAP_TOL_MM3:
+                    problems.append(f"chambers {a.name} and {b.name} overlap by {v:.4g} mm^3")
         hull = Solid.hull_of(p.solid for p in self.parts)
         for c in self.chambers:
             for p in self.parts:

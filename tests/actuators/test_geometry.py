@@ -147,3 +147,48 @@ def test_fuzzed_ribbed_designs_are_sound(kw):
     assert act.check() == []
     for item in [*act.parts, *act.chambers]:
         assert item.solid.stl_edge_defects() == 0, item.name
+
+
+def _broken(act, parts=None, chambers=None):
+    from dataclasses import replace
+
+    return replace(
+        act,
+        parts=act.parts if parts is None else tuple(parts),
+        chambers=act.chambers if chambers is None else tuple(chambers),
+    )
+
+
+def test_check_reports_each_kind_of_defect(default_actuators):
+    """check() is not vacuous: each rule it states is broken once and named in its report."""
+    from dataclasses import replace
+
+    act = default_actuators["ribbed"]
+    a, b = act.chambers
+    body = act.parts[0]
+    lo, hi = act.bounds
+
+    # two chambers that overlap are one cavity
+    merged = replace(b, solid=b.solid + a.solid)
+    problems = _broken(act, chambers=[a, merged]).check()
+    assert any("chambers chamber-agonist and chamber-antagonist overlap" in s for s in problems)
+
+    # a part that overlaps another
+    problems = _broken(act, parts=[*act.parts, replace(body, name="copy")]).check()
+    assert any(f"parts {body.name} and copy overlap" in s for s in problems)
+
+    # a chamber that reaches out of the body and into a part
+    out = Solid.box_between(hi - 2.0, hi + 2.0)
+    problems = _broken(act, chambers=[a, replace(b, solid=b.solid + out)]).check()
+    assert any("pokes" in s and "outside the body" in s for s in problems)
+    assert any("chamber chamber-antagonist intrudes into part" in s for s in problems)
+
+    # a part with a zero-volume sliver beside it, and an empty part
+    flake = Solid.box_between(lo - 10.0, lo - 10.0 + np.array([1.0, 1.0, 1e-4]))
+    flaked = replace(body, solid=body.solid + flake)
+    problems = _broken(act, parts=[flaked, *act.parts[1:]]).check()
+    assert any(f"{body.name} has 1 zero-volume sliver" in s for s in problems)
+    empty = replace(body, name="nothing", solid=body.solid - body.solid)
+    assert "nothing is empty" in _broken(act, parts=[*act.parts, empty]).check()
+
+    assert act.check() == []
