@@ -1,9 +1,11 @@
 """The common result type of every generator: :class:`Actuator`.
 
 An actuator is named parts (solid, material, role), chambers (one closed fluid volume per
-independently pressurised side), frames (base, tip, bending plane, neutral axis) and derived
-properties computed once from the geometry. Coordinates are millimetres: x runs from the base
-(x = 0) to the tip; each actuator states its bending direction and bending-plane normal.
+independently pressurised side), bores (openings a mold must keep free), pockets (voids for
+components placed before a pour), frames (base, tip, bending plane, neutral axis) and derived
+properties computed once from the geometry.
+Coordinates are millimetres: x runs from the base (x = 0) to the tip; each actuator states its
+bending direction and bending-plane normal.
 """
 
 from __future__ import annotations
@@ -30,6 +32,9 @@ PART_ROLES = (
     "plug",
     "interface",
 )
+
+#: How a mold keeps a bore free of its own material (see :class:`Bore`).
+BORE_FITS = ("form", "locate", "open")
 
 #: Overlap below this many mm^3 counts as touching, not overlapping (kernel round-off).
 OVERLAP_TOL_MM3 = 1e-3
@@ -88,6 +93,55 @@ class Chamber:
         return mm3_to_ml(self.solid.volume)
 
 
+@dataclass(frozen=True, eq=False)
+class Bore:
+    """A straight opening of the actuator that a mold must keep free of its own material
+    (mold material there would be locked in once the rubber or the inserts close around it).
+
+    ``solid`` is the opening (a prism along ``pull``, mm, actuator frame) and ``pull`` the unit
+    direction out of its mouth, the face furthest along ``pull``. ``fit`` says how a mold
+    holds it:
+
+    - ``"form"``: poured rubber surrounds it; a printed pin of its exact shape forms it and is
+      pulled out of the mouth after curing (the finger's slip-on socket, Fig. 3-21 f);
+    - ``"locate"``: it runs through inserts; a pin with a slip fit holds them on one axis
+      during the pour and is pulled out first (the cylindrical segment's hollow core);
+    - ``"open"``: it lies in an insert and is closed at its inner end; the mold is cut back
+      around it and nothing goes in (the cylindrical segment's inlet holes).
+    """
+
+    name: str
+    solid: Solid
+    pull: tuple[float, float, float]
+    fit: str
+    note: str = ""
+
+    def __post_init__(self) -> None:
+        if self.fit not in BORE_FITS:
+            raise GeometryError(f"bore {self.name}: fit {self.fit!r} not in {BORE_FITS}")
+        d = np.asarray(self.pull, float)
+        if d.shape != (3,) or abs(float(np.linalg.norm(d)) - 1.0) > 1e-9:
+            raise GeometryError(f"bore {self.name}: pull {self.pull!r} must be a unit 3-vector")
+
+    def span(self) -> tuple[float, float]:
+        """(inner end, mouth) as positions along ``pull`` (mm)."""
+        verts = np.asarray(self.solid.manifold.to_mesh64().vert_properties, float)[:, :3]
+        s = verts @ np.asarray(self.pull, float)
+        return float(s.min()), float(s.max())
+
+
+@dataclass(frozen=True, eq=False)
+class Pocket:
+    """A closed void in the body for a component placed before the pour that closes it over
+    (the finger's bend and force sensors beneath its film, Fig. 3-21 d): not a chamber, never
+    pressurised. ``solid`` is the void as the body has it (mm, actuator frame); a mold places
+    the component ``insert`` (a name; ``description`` says what it is) there as an insert."""
+
+    insert: str
+    solid: Solid
+    description: str
+
+
 @dataclass(frozen=True)
 class Frames:
     """Reference frames of an actuator (4x4 homogeneous, mm)."""
@@ -128,6 +182,8 @@ class Actuator:
     frames: Frames
     table_box_estimate_ml: float | None = None
     notes: tuple[str, ...] = field(default=())
+    bores: tuple[Bore, ...] = field(default=())
+    pockets: tuple[Pocket, ...] = field(default=())
 
     # ---- lookups ------------------------------------------------------------------------
     def part(self, name: str) -> Part:
@@ -249,7 +305,7 @@ class Actuator:
     def check(self) -> list[str]:
         """Problems found on the geometry (empty when sound): every part and chamber a closed
         manifold, parts pairwise disjoint, chambers pairwise disjoint (two overlapping chambers
-        would be one cavity), disjoint from parts and enclosed by them."""
+        would be one cavity), disjoint from parts and enclosed by them, bores and pockets empty."""
         problems: list[str] = []
         for item in [*self.parts, *self.chambers]:
             try:
@@ -269,6 +325,17 @@ class Actuator:
                 v = (a.solid & b.solid).volume
                 if v > OVERLAP_TOL_MM3:
                     problems.append(f"chambers {a.name} and {b.name} overlap by {v:.4g} mm^3")
+        voids = [(f"bore {b.name}", b.solid) for b in self.bores]
+        voids += [(f"pocket {q.insert}", q.solid) for q in self.pockets]
+        for label, void in voids:
+            for p in self.parts:
+                v = (void & p.solid).volume
+                if v > OVERLAP_TOL_MM3:
+                    problems.append(f"{label} is filled by part {p.name} ({v:.4g} mm^3)")
+            for c in self.chambers:
+                v = (void & c.solid).volume
+                if v > OVERLAP_TOL_MM3:
+                    problems.append(f"{label} cuts into chamber {c.name} ({v:.4g} mm^3)")
         hull = Solid.hull_of(p.solid for p in self.parts)
         for c in self.chambers:
             for p in self.parts:

@@ -22,7 +22,7 @@ from fabkit.params import Params, param
 from fabkit.solid import DEFAULT_SEGMENTS, Solid
 from fabkit.units import mm3_to_ml
 
-from .base import Actuator, Chamber, Part, Port, frames_along_x
+from .base import Actuator, Bore, Chamber, Part, Port, frames_along_x
 
 
 @dataclass(frozen=True)
@@ -181,6 +181,29 @@ def build(params: CylindricalParams | None = None, *, segments: int = DEFAULT_SE
         Part("endplate-base", base_plate, p.endplate_material, "endplate"),
         Part("endplate-tip", tip_plate, p.endplate_material, "endplate"),
     )
+    # the openings as the body has them: the cutting tools clipped to the segment's length
+    within = Solid.box_between((0.0, -p.width, -p.thickness), (L, p.width, p.thickness))
+    out = (-1.0, 0.0, 0.0)
+    bores = (
+        Bore(
+            "core",
+            core & within,
+            out,
+            "locate",
+            "keeps the hollow core open and locates the inner tube and both endplates on one "
+            "axis; pulled out through the base end first",
+        ),
+        *(
+            Bore(
+                f"inlet-hole-{side}",
+                hole & Solid.box_between((0.0, -p.width, -p.thickness), (ep, p.width, p.thickness)),
+                out,
+                "open",
+                "the base endplate's hole for the inlet tube (closed inside by the inlet)",
+            )
+            for side, hole in zip(("agonist", "antagonist"), port_holes, strict=True)
+        ),
+    )
     box = p.channel_length * p.channel_diameter**2
     return Actuator(
         morphology="cylindrical",
@@ -193,4 +216,5 @@ def build(params: CylindricalParams | None = None, *, segments: int = DEFAULT_SE
             "Table 3.1 quotes the box estimate length x diameter^2; a circular channel holds "
             "pi/4 of it",
         ),
+        bores=bores,
     )

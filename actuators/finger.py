@@ -5,7 +5,8 @@ generator and rules) on a base layer of softer rubber that embeds an inextensibl
 film. A resistive bend sensor lies beneath the film and a force sensor sits at the tip
 (3.6.2, 3.6.2.3); both are glued onto the constraint layer before the second, softer layer is
 poured (Fig. 3-21), so both pockets are modelled on the film's contact side, in the base layer.
-The pockets are voids, not chambers: they are listed by :func:`sensor_pockets` and in the notes.
+The pockets are voids, not chambers: they are declared as the actuator's ``pockets`` (a mold
+places the sensors there as inserts), listed by :func:`sensor_pockets` and in the notes.
 A solid base block at x = 0 holds the slip-on socket that takes a palm mount of
 :mod:`fabkit.actuators.hand` (3.6.2: "easily slipped onto a 3D-printed interface"); the supply
 passage opens into the socket floor and the tip hole left by the wax-core rod is plugged with
@@ -36,7 +37,7 @@ from fabkit.solid import DEFAULT_SEGMENTS, Solid
 from fabkit.units import mm3_to_ml
 
 from . import pleated
-from .base import Actuator, Chamber, Part, Port, frames_along_x
+from .base import Actuator, Bore, Chamber, Part, Pocket, Port, frames_along_x
 
 #: The inlet passage starts this far inside the socket, so its end face does not lie in the
 #: socket floor (coincident faces pinch); a palm mount's tube bore takes the stub.
@@ -49,6 +50,12 @@ INLET_OVERLAP_MM = 1.0
 #: Sensor pocket cutters reach this far into the film's cutter, and stay this far inside the
 #: film's outline, so no cutter faces coincide.
 POCKET_STEP_MM = 0.1
+
+#: What each pocket holds (3.6.2.3, footnotes 28-29), by the insert's name.
+SENSORS = {
+    "bend-sensor": "Bendshort-2.0 resistive bend sensor",
+    "force-sensor": "FlexiForce A201 force sensor",
+}
 
 
 @dataclass(frozen=True)
@@ -293,6 +300,27 @@ def build(params: FingerParams | None = None, *, segments: int = DEFAULT_SEGMENT
         f"{s.extents[2]:.1f} mm at x {s.bounds[0][0]:.1f}-{s.bounds[1][0]:.1f} mm"
         for name, s in pockets.items()
     )
+    # each sensor pocket as the body has it: its box grown into the base layer and the film,
+    # less both (rebuilt elsewhere at another segment count, the force seat would be another
+    # polygon than the one cut from the base layer: 16 defective edges in a mold at 32)
+    g = POCKET_STEP_MM / 4  # under the thinnest film (0.05 mm): the grown box ends inside it
+    filled = base + film
+    held = []
+    for name, pocket in pockets.items():
+        lo, hi = pocket.bounds
+        void = (Solid.box_between(lo - g, hi + g) - filled).without_slivers()
+        sensor = name.removesuffix("-pocket").removesuffix("-seat")
+        held.append(Pocket(sensor, void, SENSORS[sensor]))
+    # the socket as the body has it: the cutting tool clipped at the base face, less the inlet
+    # passage's stub in its floor (chamber: the wax core fills it)
+    socket_void = (cut_socket & Solid.box_between((0.0, -W, -L), (L, W, L))) - chamber_solid
+    bore = Bore(
+        "socket",
+        socket_void,
+        (-1.0, 0.0, 0.0),
+        "form",
+        "forms the slip-on socket; pulled out of its mouth (Fig. 3-21 f)",
+    )
     return Actuator(
         morphology="finger",
         params=p,
@@ -306,4 +334,6 @@ def build(params: FingerParams | None = None, *, segments: int = DEFAULT_SEGMENT
             f"centred at {p.socket_center} on the base face",
             "the tip hole is plugged with solid tubing after casting (Fig. 3-21)",
         ),
+        bores=(bore,),
+        pockets=tuple(held),
     )

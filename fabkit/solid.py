@@ -234,6 +234,51 @@ class Solid:
         mat = np.asarray(matrix, float)[:3, :4]
         return Solid(_checked(self.manifold.transform(mat), "transform"))
 
+    def stretched(self, direction: Sequence[float], at: float, to: float) -> Solid:
+        """This solid with every vertex on the plane ``x . direction = at`` moved along
+        ``direction`` to ``x . direction = to`` (unit ``direction``): lengthens a prism whose
+        end face lies in that plane and keeps its outline vertex for vertex (the vertices are
+        moved, not rebuilt). Vertices within 1e-9 mm of the plane count as on it. The face
+        must be the solid's end face toward ``to`` (every other vertex on the far side of the
+        plane), so the moved face cannot fold through the rest."""
+        d = _unit(direction, "stretched")
+        span = np.asarray(self.manifold.to_mesh64().vert_properties, dtype=np.float64)[:, :3] @ d
+        off = span[np.abs(span - at) > 1e-9]
+        if not np.any(np.abs(span - at) <= 1e-9):
+            raise GeometryError(f"stretched: no vertex lies on the plane at {at!r}")
+        if np.any((off - at) * (to - at) > 0):
+            raise GeometryError(
+                f"stretched: the face at {at!r} is not the solid's end toward {to!r}"
+            )
+
+        def move(v: np.ndarray) -> np.ndarray:
+            s = v @ d
+            on = np.abs(s - at) <= 1e-9
+            out = np.array(v, dtype=np.float64, copy=True)
+            out[on] += np.outer(to - s[on], d)
+            return out
+
+        return Solid(_checked(self.manifold.warp_batch(move), "stretched"))
+
+    def prism_along(
+        self, direction: Sequence[float], start: float, stop: float, grow: float = 0.0
+    ) -> Solid:
+        """The straight prism of this solid's outline seen along unit ``direction`` (its
+        projection), grown outward by ``grow`` mm (negative shrinks; mitred corners), from
+        ``x . direction = start`` to ``stop``: a pin or a clearance notch for a bore."""
+        d = _unit(direction, "prism_along")
+        if not stop > start:
+            raise GeometryError(f"prism_along: stop {stop!r} must exceed start {start!r}")
+        frame = _frame_along(d)
+        seen = self.manifold.transform(frame[:3, :4]).project()
+        section = m3d.CrossSection(seen.to_polygons(), m3d.FillRule.Positive)
+        if grow:
+            section = section.offset(float(grow), m3d.JoinType.Miter)
+        if section.is_empty():
+            raise GeometryError("prism_along: the outline is empty (shrunk away?)")
+        prism = m3d.Manifold.extrude(section, float(stop - start)).translate((0, 0, float(start)))
+        return Solid(_checked(prism.transform(frame.T[:3, :4]), "prism_along"))
+
     # ---- measures -----------------------------------------------------------------------
     @cached_property
     def volume(self) -> float:
@@ -388,6 +433,25 @@ def _orient_z_to(manifold: m3d.Manifold, axis: str, cyclic: bool = False) -> m3d
         raise GeometryError(f"axis must be 'x', 'y' or 'z', got {axis!r}")
     del cyclic  # both call paths use the same right-handed cyclic permutation
     return manifold.transform(mat)
+
+
+def _unit(direction: Sequence[float], what: str) -> np.ndarray:
+    d = np.asarray(direction, float)
+    if d.shape != (3,) or abs(float(np.linalg.norm(d)) - 1.0) > 1e-9:
+        raise GeometryError(f"{what}: direction {tuple(d)} must be a unit 3-vector")
+    return d
+
+
+def _frame_along(d: np.ndarray) -> np.ndarray:
+    """A 4x4 rotation taking unit ``d`` to +z (exact signed permutation for an axis)."""
+    helper = np.zeros(3)
+    helper[int(np.argmin(np.abs(d)))] = 1.0
+    e1 = np.cross(helper, d)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(d, e1)
+    frame = np.eye(4)
+    frame[:3, :3] = np.array([e1, e2, d])
+    return frame
 
 
 def overlap_volume(a: Solid, b: Solid) -> float:

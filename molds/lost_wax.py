@@ -17,9 +17,12 @@ the stiffer constraint layer can be poured last, on top):
 A film sheet that leaves the cast (the fish tail's centre constraint and caudal fin) is clamped
 between two halves split on its mid-plane (Fig. 3-12 C); that cast is poured inlet end up, the
 rods standing in a bridge over the open face and in spacers beside the sheet. Removable priming
-plugs are not cast in: their bores are wax, the plugs go in after priming (thesis 4.5). The
-finger's slip-on socket is formed by an insert pulled out of its mouth and its sensors are glued
-onto the film before the second pour (Fig. 3-21 d, f).
+plugs are not cast in: their bores are wax, the plugs go in after priming (thesis 4.5). Each
+bore the actuator declares (:class:`~fabkit.actuators.base.Bore`) gets a pin pulled out of its
+mouth, or room left in the halves: the finger's slip-on socket is formed by an insert (Fig. 3-21
+f), the cylindrical segment's hollow core is held by a mandrel. The components in the actuator's
+pockets are placed before the pour that closes them (the finger's sensors, glued onto the film
+before the second pour, Fig. 3-21 d).
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fabkit.actuators.base import Actuator, Chamber
+from fabkit.actuators.base import Actuator, Bore, Chamber
 from fabkit.errors import GeometryError, ValidationError
 from fabkit.solid import DEFAULT_SEGMENTS, Solid
 
@@ -84,9 +87,9 @@ NOTCH_PAST_MM = 0.5
 #: then half the radius thick) and stops this many passage diameters short of the far end.
 BLIND_ROD_RATIO = 0.5
 BLIND_ROD_COVER = 1.0
-#: The cylindrical segment's core mandrel reaches this far out of the block's base end: a
-#: handle to pull it by (printed, so any length; 10 mm takes a grip).
-MANDREL_HANDLE_MM = 10.0
+#: A bore's pin (socket insert, core mandrel) reaches this far out of the block: a handle to
+#: pull it by (printed, so any length; 10 mm takes a grip).
+PIN_HANDLE_MM = 10.0
 
 #: Pour surface band: cast-surface points this close below the top face are on the open face.
 OPEN_FACE_BAND_MM = 1e-3
@@ -127,7 +130,7 @@ def make(
         if p.role not in POURED_ROLES and p.role not in AFTER_CAST_ROLES
     ]
     embedded += premade
-    sensors = _sensor_inserts(actuator, place, segments)
+    sensors = _pocket_inserts(actuator, place)
     cast = Solid.union_all(s for layer in layers for _, s in layer)
     chambers = tuple((c.name, place(c.solid)) for c in actuator.chambers)
 
@@ -211,7 +214,7 @@ def make(
                 solid,
                 "insert",
                 p.material,
-                notes="glued onto the constraint film before the second pour (Fig. 3-21 d)",
+                notes="glued into its pocket before the pour that closes it (Fig. 3-21 d)",
             )
         )
     back = np.linalg.inv(to_pour)
@@ -359,28 +362,11 @@ def _plug_of(chamber: Chamber, part, to_pour) -> bool:
     return False
 
 
-def _sensor_inserts(actuator: Actuator, place, segments: int):
-    """The finger's sensors as inserts filling their pockets (Fig. 3-21 d): glued onto the
-    constraint film before the second pour, so the pockets are never open to the mold."""
-    if actuator.morphology != "finger":
-        return []
-    from fabkit.actuators.finger import POCKET_STEP_MM, sensor_pockets
-
-    # Each sensor is the pocket the actuator left (its box grown into the base layer and the
-    # film, less both), not the pocket rebuilt here: rebuilt at the mold's ``segments`` the seat
-    # was another polygon than the one cut from the base layer, touching it at every other
-    # vertex (16 defective edges in the top half of a 48-segment finger molded at 32).
-    solid_of = {part.name: part.solid for part in actuator.parts}
-    filled = solid_of["base-layer"] + solid_of["constraint-film"]
-    g = POCKET_STEP_MM / 4  # under the thinnest film (0.05 mm): the grown box ends inside it
-    out = []
-    for name, pocket in sensor_pockets(actuator.params, segments).items():
-        lo, hi = pocket.bounds
-        grown = Solid.box_between(lo - g, hi + g)
-        sensor = name.removesuffix("-pocket").removesuffix("-seat")
-        solid = (grown - filled).without_slivers()
-        out.append((_Insert(sensor, f"{sensor} sensor", "insert"), place(solid)))
-    return out
+def _pocket_inserts(actuator: Actuator, place):
+    """The components in the actuator's pockets as inserts filling them (the finger's sensors,
+    Fig. 3-21 d): placed before the pour that closes them, so the pockets are never open to
+    the mold. Each is the pocket as the body has it, not a rebuilt one."""
+    return [(_Insert(q.insert, q.description, "insert"), place(q.solid)) for q in actuator.pockets]
 
 
 @dataclass(frozen=True)
@@ -618,7 +604,8 @@ def _loose_pieces(cast, wax, rods, seats, embedded, actuator, layout, b_lo, b_hi
     - rod ends beyond the open pour face sit in a bridge across it, lifted off along the rods;
     - rod ends below the cast, beside a clamped sheet, sit in one spacer per rod (thesis
       3.3.3.2 step C: "spacers, positioning pins and screws") pulled down along the rod;
-    - the finger's slip-on socket is formed by an insert pulled out of its mouth (Fig. 3-21 f).
+    - each bore the actuator declares gets its pin (``form``: an insert, ``locate``: a
+      mandrel) and a notch, or only the notch (``open``), by :func:`_bore_pieces`.
     """
     c = f.clearance
     c_lo, c_hi = cast.bounds
@@ -667,90 +654,66 @@ def _loose_pieces(cast, wax, rods, seats, embedded, actuator, layout, b_lo, b_hi
             notches.append(
                 Solid.box_between((xc - rad - c, na, b_lo[2] - 1.0), (xc + rad + c, nb, c_lo[2]))
             )
-    if actuator.morphology == "finger":
-        from fabkit.actuators.finger import socket
-
-        p = actuator.params
-        reach = float(-b_lo[0]) + 1.0
-        insert = socket(p, segments, through=reach).transform(layout.to_pour)
-        prof = Solid.rounded_rect_profile(
-            p.socket_width + 2 * c, p.socket_height + 2 * c, p.socket_radius + c, segments
-        ) + np.array([0.0, p.inlet_z])
-        # the notch runs past the socket floor into the cast (cavity) so no faces coincide
-        notch = Solid.extrude(
-            prof, p.socket_depth + reach + 1.0 + NOTCH_PAST_MM, axis="x", offset=-reach - 1.0
-        )
-        pull = tuple(float(v) for v in layout.to_pour[:3, :3] @ np.array([-1.0, 0.0, 0.0]))
-        pieces.append(
-            (
-                "socket-insert",
-                insert.cut_all([*seats, wax]),
-                pull,
-                "forms the slip-on socket; pulled out of its mouth (Fig. 3-21 f)",
+    for bore in actuator.bores:
+        piece, notch = _bore_pieces(bore, cast, actuator, layout, b_lo, b_hi, f)
+        if piece is not None:
+            pull = tuple(float(v) for v in layout.to_pour[:3, :3] @ np.asarray(bore.pull, float))
+            pieces.append(
+                (_BORE_PIECE[bore.fit](bore.name), piece.cut_all([*seats, wax]), pull, bore.note)
             )
-        )
-        notches.append(notch.transform(layout.to_pour))
-    if actuator.morphology == "cylindrical":
-        if abs(layout.to_pour[0, 0] - 1.0) > 1e-12:
-            raise GeometryError("the core mandrel assumes a pour frame turned about x only")
-        mandrel, mandrel_notch, port_wells = _cylindrical_core_pieces(
-            actuator, b_lo, b_hi, f, segments
-        )
-        pull = tuple(float(v) for v in layout.to_pour[:3, :3] @ np.array([-1.0, 0.0, 0.0]))
-        pieces.append(
-            (
-                "core-mandrel",
-                mandrel.transform(layout.to_pour),
-                pull,
-                "keeps the hollow core open and locates the inner tube and both endplates on one "
-                "axis; pulled out through the base end first",
-            )
-        )
-        notches += [s.transform(layout.to_pour) for s in (mandrel_notch, *port_wells)]
+        notches.append(notch)
     return pieces, notches
 
 
-def _cylindrical_core_pieces(actuator, b_lo, b_hi, f: MoldFeatures, segments: int):
-    """The cylindrical segment's hollow core runs through the inner tube and both endplates,
-    and each inlet opens through the base endplate: mold material there would be locked in
-    by the inserts around it. Returns (actuator frame) the core mandrel, a round bar with a slip
-    fit in the core (``f.clearance`` on the diameter) from beyond the block's base end to half
-    a wall into its tip end, pulled out along -x; its notch (the bar grown by ``f.clearance``,
-    through the base wall); and one well per inlet hole, left open in the halves around the
-    blind support rod that enters there (the hole is closed by the inlet tube inside and by the
-    mold wall outside, so no rubber reaches it). The pour frame turns the segment about x at
-    most, so the block's x extent ``b_lo[0]``, ``b_hi[0]`` is the actuator's.
+#: Loose-piece name of a bore's pin, by its fit.
+_BORE_PIECE = {"form": lambda name: f"{name}-insert", "locate": lambda name: f"{name}-mandrel"}
+
+
+def _bore_pieces(bore: Bore, cast, actuator: Actuator, layout, b_lo, b_hi, f: MoldFeatures):
+    """The pin (or None) and the notch, in the pour frame, that keep ``bore`` free of mold
+    material (see :class:`~fabkit.actuators.base.Bore`). Positions are taken along the bore's
+    pull direction ``s``; the block's outer face is where ``s`` is largest on it, and the pin
+    runs :data:`PIN_HANDLE_MM` beyond it, a handle to pull it by.
+
+    - ``form``: the bore itself, its mouth face moved out to the handle's end (its outline is
+      the body's, vertex for vertex); the notch is the outline grown by ``f.clearance``, from
+      :data:`NOTCH_PAST_MM` inside the bore's floor (the cast, cavity anyway) out past the pin.
+    - ``locate``: the outline shrunk by half the clearance (a slip fit on the diameter); through
+      the segment it ends half a wall into the block's far end, blind at the bore's floor; the
+      notch is the outline grown by half the clearance, ``f.clearance`` past the pin's end.
+    - ``open``: no pin; the notch is the outline grown by ``f.clearance``, ``f.clearance``
+      beyond both ends.
     """
-    p = actuator.params
     c = f.clearance
-    length, ep = p.length, p.endplate_thickness
-    x_out, x_end = float(b_lo[0]) - MANDREL_HANDLE_MM, length + f.wall / 2.0
-    if x_end + c >= float(b_hi[0]):
+    d = np.asarray(bore.pull, float)
+    to_act = np.linalg.inv(layout.to_pour)
+    s_block = (_corners(b_lo, b_hi) @ to_act[:3, :3].T + to_act[:3, 3]) @ d
+    s_far, s_out = float(s_block.min()), float(s_block.max())
+    inner, mouth = bore.span()
+    handle = s_out + PIN_HANDLE_MM
+    if bore.fit == "open":
+        notch = bore.solid.prism_along(d, inner - c, mouth + c, grow=c)
+        return None, notch.transform(layout.to_pour)
+    if bore.fit == "form":
+        pin = bore.solid.stretched(d, mouth, handle)
+        notch = bore.solid.prism_along(d, inner - NOTCH_PAST_MM, handle + 1.0, grow=c)
+        return pin.transform(layout.to_pour), notch.transform(layout.to_pour)
+    through = inner <= float((_corners(*actuator.bounds) @ d).min()) + 1e-6
+    end = inner - f.wall / 2.0 if through else inner
+    if end - c <= s_far:
         raise ValidationError(
-            f"mold.wall = {f.wall:g}: the core mandrel's blind end needs the block to reach "
-            f"{x_end + c:.2f} mm past the base, it ends at {float(b_hi[0]):.2f} mm",
+            f"mold.wall = {f.wall:g}: the {bore.name} mandrel's blind end needs the block to "
+            f"reach {c - end:.2f} mm past the base, it ends at {-s_far:.2f} mm",
             parameter="mold.wall",
             value=f.wall,
         )
-    r_core = p.core_diameter / 2.0
-    mandrel = Solid.cylinder(
-        r_core - c / 2.0, x_end - x_out, axis="x", base=(x_out, 0.0, 0.0), segments=segments
+    pin = bore.solid.prism_along(d, end, handle, grow=-c / 2.0)
+    notch = bore.solid.prism_along(d, end - c, handle + 1.0, grow=c / 2.0)
+    return pin.transform(layout.to_pour), notch.transform(layout.to_pour)
+
+
+def _corners(lo, hi) -> np.ndarray:
+    """The eight corners of the box ``lo``-``hi`` (8 x 3)."""
+    return np.array(
+        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])], float
     )
-    notch = Solid.cylinder(
-        r_core + c / 2.0,
-        x_end + c - x_out + 1.0,
-        axis="x",
-        base=(x_out - 1.0, 0.0, 0.0),
-        segments=segments,
-    )
-    wells = [
-        Solid.cylinder(
-            p.inlet_outer_diameter / 2.0 + c,
-            ep + 2.0 * c,
-            axis="x",
-            base=(-c, y, 0.0),
-            segments=segments,
-        )
-        for y in (p.channel_offset, -p.channel_offset)
-    ]
-    return mandrel, notch, wells

@@ -163,8 +163,9 @@ def _steps(actuator, layers, wax, rods, core_pour, z_split, pieces, plugs, senso
         steps.append(
             (
                 (
-                    f"Glue the {' and '.join(p.name for p, _ in sensors)} onto the constraint "
-                    "film (Fig. 3-21 d). "
+                    f"Glue the {' and '.join(p.name for p, _ in sensors)} into "
+                    f"{'their pockets' if len(sensors) > 1 else 'its pocket'} on the cured "
+                    "layer (Fig. 3-21 d). "
                     if sensors
                     else ""
                 )

@@ -7,7 +7,7 @@
    support rod) fill the designed chambers within 2 % of their volume.
 5. ``no-overlap``: parts of one stage do not overlap in the assembled pose.
 6. ``withdrawal``: each part leaves along its pull direction, in withdraw order, without
-   colliding with the cast or the parts still in place.
+   colliding with the cast or the parts still in place (under 0.05 mm^3 swept through).
 7. ``bed-fit``: each part fits the printer bed in its print orientation.
 
 Draft on sliding faces is reported as structured warnings (the cast geometry is the design, so
@@ -35,7 +35,13 @@ INTRUSION_LIMIT = 1e-3  # fraction of the cast volume
 COVERAGE_LIMIT = 0.95  # fraction of the cast surface outside open faces
 CORE_LIMIT = 0.02  # symmetric difference / chamber volume
 OVERLAP_LIMIT = 1e-3  # fraction of the smaller part's volume
-WITHDRAW_LIMIT = 1e-3  # fraction of the moving part's volume
+#: Withdrawal: a moving part may sweep through this much more of the cast and the parts in
+#: place than it meets where it sits (mm^3; a 0.37 mm cube, a printer's resolution). The
+#: largest kernel artefact found on faces that slide along each other, over 84 fuzzed mold
+#: sets of every process at 32 and 48 segments, is 0.0087 mm^3 (a faceted corner of the
+#: endplate tray). Absolute, not a share of the part: a mold half's 3 mm pin locked in a blind
+#: hole sweeps 8.9 mm^3, 0.006 % of the half, and would tear the cast.
+WITHDRAW_LIMIT_MM3 = 0.05
 BED_LIMIT = 1.0  # largest extent / bed size
 
 #: Coverage sampling: points on the cast surface (area-uniform, fixed seed), each probed this
@@ -267,7 +273,8 @@ def check_overlap(ms: MoldSet, parts: dict[str, Solid]) -> CheckResult:
                     worst, who, amount = frac, f"{a.name}+{b.name}", v
     ok = worst <= OVERLAP_LIMIT
     msg = (
-        f"{who} overlap by {amount:.3g} mm^3 ({100 * worst:.3g} % of the smaller)"
+        f"{who} overlap by {amount:.3g} mm^3 ({100 * worst:.3g} % of the smaller; limit "
+        f"{100 * OVERLAP_LIMIT:g} %)"
         if who is not None
         else "no parts overlap"
     )
@@ -281,17 +288,18 @@ def check_withdrawal(ms: MoldSet, parts: dict[str, Solid]) -> CheckResult:
         in_place = {p.name for p in items}
         for p in sorted((q for q in items if q.withdraw_order > 0), key=lambda q: q.withdraw_order):
             if p.pull_direction is not None:
-                frac, dist = _withdraw_collision(ms, stage, p, parts, in_place)
-                if frac > max(worst, NOISE):
-                    worst, who = frac, p.name
+                hit, dist = _withdraw_collision(ms, stage, p, parts, in_place)
+                if hit > worst:
+                    worst, who = hit, p.name
                     msg = (
                         f"{p.name} collides after {dist:.2f} mm along "
-                        f"{np.round(p.pull_direction, 3).tolist()}: {100 * frac:.3g} % of its "
-                        f"volume (limit {100 * WITHDRAW_LIMIT:g} %)"
+                        f"{np.round(p.pull_direction, 3).tolist()}: {hit:.3g} mm^3 "
+                        f"({100 * hit / p.volume_mm3:.3g} % of its volume; limit "
+                        f"{WITHDRAW_LIMIT_MM3:g} mm^3)"
                     )
             in_place.discard(p.name)
-    ok = worst <= WITHDRAW_LIMIT
-    return CheckResult("withdrawal", ok, worst, WITHDRAW_LIMIT, None if ok else who, msg)
+    ok = worst <= WITHDRAW_LIMIT_MM3
+    return CheckResult("withdrawal", ok, worst, WITHDRAW_LIMIT_MM3, None if ok else who, msg)
 
 
 def _withdraw_collision(ms, stage, part: MoldPart, parts, in_place) -> tuple[float, float]:
@@ -315,12 +323,20 @@ def _withdraw_collision(ms, stage, part: MoldPart, parts, in_place) -> tuple[flo
     swept = Solid.box_between(swept_lo - 1.0, swept_hi + 1.0)
     # obstacles one by one (a union of the cast with its cores costs more than the tests)
     obstacles = [o for o in others if _boxes_meet(o, swept)]
+
+    def met(t: float) -> float:
+        moved = solid.translate(d * t)
+        return sum((moved & o).volume for o in obstacles if _boxes_meet(moved, o))
+
+    # what the part meets where it sits is the no-intrusion check's (faceting: a rod made at the
+    # mold's segment count in a passage made at the actuator's pokes out by microns along its
+    # whole length); withdrawal counts only what the move adds to it
+    start = met(0.0)
     worst, at = 0.0, 0.0
     for t in dists:
-        moved = solid.translate(d * t)
-        v = sum((moved & o).volume for o in obstacles if _boxes_meet(moved, o))
-        if v / part.volume_mm3 > worst:
-            worst, at = v / part.volume_mm3, t
+        v = met(t) - start
+        if v > worst:
+            worst, at = v, t
     return worst, at
 
 
@@ -354,7 +370,7 @@ def check_bed(ms: MoldSet) -> CheckResult:
     ok = worst <= BED_LIMIT
     msg = (
         f"largest printed part {who} uses {100 * worst:.1f} % of the bed "
-        f"({bed[0]:g} x {bed[1]:g} x {bed[2]:g} mm)"
+        f"({bed[0]:g} x {bed[1]:g} x {bed[2]:g} mm; limit {100 * BED_LIMIT:g} %)"
     )
     return CheckResult("bed-fit", ok, worst, BED_LIMIT, None if ok else who, msg)
 

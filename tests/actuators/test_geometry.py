@@ -7,6 +7,7 @@ from fabkit.actuators import REGISTRY
 from fabkit.actuators.base import OVERLAP_TOL_MM3
 from fabkit.actuators.pleated import PleatedParams
 from fabkit.actuators.pleated import build as build_pleated
+from fabkit.errors import GeometryError
 from fabkit.materials import get_material
 from fabkit.solid import Solid
 
@@ -191,4 +192,43 @@ def test_check_reports_each_kind_of_defect(default_actuators):
     empty = replace(body, name="nothing", solid=body.solid - body.solid)
     assert "nothing is empty" in _broken(act, parts=[*act.parts, empty]).check()
 
+    # a bore a part fills, and one that runs into a chamber
+    from fabkit.actuators.base import Bore
+
+    through_body = Bore("solid", Solid.box_between(lo + 1.0, lo + 3.0), (-1.0, 0.0, 0.0), "open")
+    problems = replace(act, bores=(through_body,)).check()
+    assert any("bore solid is filled by part" in s for s in problems)
+    c_lo, c_hi = a.solid.bounds
+    into = Bore("wet", Solid.box_between(c_lo, c_hi), (-1.0, 0.0, 0.0), "open")
+    assert any(
+        "bore wet cuts into chamber chamber-agonist" in s
+        for s in replace(act, bores=(into,)).check()
+    )
+    from fabkit.actuators.base import Pocket
+
+    filled = Pocket("gauge", through_body.solid, "strain gauge")
+    problems = replace(act, pockets=(filled,)).check()
+    assert any("pocket gauge is filled by part" in s for s in problems)
+    with pytest.raises(GeometryError, match="fit 'press'"):
+        Bore("x", through_body.solid, (-1.0, 0.0, 0.0), "press")
+    with pytest.raises(GeometryError, match="unit 3-vector"):
+        Bore("x", through_body.solid, (-2.0, 0.0, 0.0), "form")
+
     assert act.check() == []
+
+
+@pytest.mark.parametrize("name", ["finger", "cylindrical"])
+def test_declared_bores_are_open_and_end_at_the_base_face(default_actuators, name):
+    """The finger's socket and the cylindrical segment's core and inlet holes are declared as
+    bores, empty (check), with their mouths on the base face x = 0, pulled along -x."""
+    act = default_actuators[name]
+    assert act.bores
+    for bore in act.bores:
+        inner, mouth = bore.span()
+        assert bore.pull == (-1.0, 0.0, 0.0)
+        assert mouth == 0.0  # pull -x: the mouth is the face at x = 0
+        assert inner < 0.0
+    hi = act.bounds[1]
+    if name == "cylindrical":
+        core = next(b for b in act.bores if b.name == "core")
+        assert core.fit == "locate" and core.span()[0] == -hi[0]  # through the whole segment

@@ -225,3 +225,66 @@ def test_rounded_box_hull_has_no_zero_area_triangles():
     edges = (4 - np.pi) * r**2 * (ext.sum() - 6 * r)  # 4 edges per axis, r^2 (1 - pi/4) each
     corners = 8 * (r**3 - np.pi * r**3 / 6)  # 8 corner cubes minus their sphere octants
     assert box.volume == pytest.approx(np.prod(ext) - edges - corners, rel=2e-3)
+
+
+AXES = [(1.0, 0.0, 0.0), (-1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, -1.0, 0.0), (0.0, 0.0, 1.0)]
+
+
+def _vertices64(solid):
+    return np.asarray(solid.manifold.to_mesh64().vert_properties, float)[:, :3]
+
+
+@pytest.mark.parametrize("d", AXES)
+def test_stretched_lengthens_a_prism_and_keeps_its_outline(d):
+    """The end face moves along d; the volume grows by area x distance; no outline vertex moves
+    sideways (the pin of a 'form' bore is the bore's own polygon, vertex for vertex)."""
+    d = np.asarray(d)
+    axis = "xyz"[int(np.argmax(np.abs(d)))]
+    prof = Solid.rounded_rect_profile(12.0, 8.0, 2.0, 36) + np.array([0.3, -0.7])
+    prism = Solid.extrude(prof, 10.0, axis=axis, offset=-4.0)
+    span = _vertices64(prism) @ d
+    mouth = float(span.max())
+    longer = prism.stretched(d, mouth, mouth + 7.5)
+    assert longer.volume == pytest.approx(prism.volume * (10.0 + 7.5) / 10.0, rel=1e-12)
+    side = [i for i in range(3) if d[i] == 0]
+    before = {tuple(v) for v in _vertices64(prism)[:, side]}
+    after = {tuple(v) for v in _vertices64(longer)[:, side]}
+    assert before == after
+    assert float((_vertices64(longer) @ d).min()) == float(span.min())  # the floor stays put
+
+
+def test_stretched_refuses_a_face_that_is_not_the_end():
+    box = Solid.box_between((0, 0, 0), (10, 2, 2))
+    with pytest.raises(GeometryError, match="not the solid's end"):
+        box.stretched((1.0, 0.0, 0.0), 0.0, 5.0)  # the face at x = 0 moved into the box
+    with pytest.raises(GeometryError, match="no vertex lies on the plane"):
+        box.stretched((1.0, 0.0, 0.0), 4.0, 12.0)
+    with pytest.raises(GeometryError, match="unit 3-vector"):
+        box.stretched((2.0, 0.0, 0.0), 10.0, 12.0)
+
+
+@given(
+    r=st.floats(0.5, 6.0),
+    grow=st.floats(-0.3, 0.3),
+    start=st.floats(-20.0, 0.0),
+    length=st.floats(0.5, 30.0),
+)
+@settings(max_examples=25, deadline=None)
+def test_prism_along_sweeps_the_outline_grown_by_the_offset(r, grow, start, length):
+    """The projection of a cylinder along its axis is its polygon: the prism's section has the
+    polygon's area grown by the mitred offset (perimeter x offset to first order), and the
+    prism spans exactly start..stop along the direction (here -x)."""
+    n = 32
+    cyl = Solid.cylinder(r, 5.0, axis="x", base=(3.0, 1.0, -2.0), segments=n)
+    d = (-1.0, 0.0, 0.0)
+    pin = cyl.prism_along(d, start, start + length, grow=grow)
+    lo, hi = pin.bounds
+    assert -hi[0] == pytest.approx(start, abs=1e-9)
+    assert -lo[0] == pytest.approx(start + length, abs=1e-9)
+    area0 = 0.5 * n * r**2 * math.sin(2 * math.pi / n)
+    perim = 2 * n * r * math.sin(math.pi / n)
+    # a mitred offset of a regular n-gon adds perimeter * g + n g^2 tan(pi/n)
+    area = area0 + perim * grow + n * grow**2 * math.tan(math.pi / n)
+    assert pin.volume / length == pytest.approx(area, rel=1e-6)
+    centre = (lo[1:] + hi[1:]) / 2
+    np.testing.assert_allclose(centre, [1.0, -2.0], atol=r * 0.02)

@@ -223,6 +223,49 @@ def test_lost_wax_refuses_a_chamber_without_a_port():
     assert err.value.hint == "use --process lamination"
 
 
+def _drilled_pleated():
+    """The default pleated segment with a blind 3 mm hole drilled into its body from the base
+    face, above the chambers (a hole no morphology has: the mold must handle it from the
+    actuator's declared bore alone)."""
+    from dataclasses import replace
+
+    act = _build("pleated")
+    body = act.parts[0]
+    tool = Solid.cylinder(1.5, 7.0, axis="x", base=(-1.0, 12.0, 19.0), segments=24)
+    hole = tool & Solid.box_between((0.0, -50.0, -50.0), (10.0, 50.0, 50.0))
+    drilled = replace(act, parts=(replace(body, solid=body.solid - tool), *act.parts[1:]))
+    return drilled, hole
+
+
+def test_a_declared_bore_gets_a_pin_and_an_undeclared_one_fails_withdrawal():
+    """Mold material in a blind hole is locked in by the rubber around it: without a declared
+    bore the withdrawal check fails (it sweeps ~9 mm^3 of cast, 0.006 % of the mold half);
+    declared as a 'form' bore, the mold gets a pin of the hole's own outline, pulled out of
+    its mouth, and every check passes."""
+    from dataclasses import replace
+
+    from fabkit.actuators.base import Bore
+    from fabkit.molds.verify import WITHDRAW_LIMIT_MM3
+
+    drilled, hole = _drilled_pleated()
+    assert drilled.check() == []
+    locked = make_mold_set(drilled, "lost-wax")
+    failed = {c.name: c for c in locked.report.failures}
+    assert set(failed) == {"withdrawal"}
+    assert failed["withdrawal"].value > 100 * WITHDRAW_LIMIT_MM3
+
+    bored = replace(drilled, bores=(Bore("hole", hole, (-1.0, 0.0, 0.0), "form", "test"),))
+    ms = make_mold_set(bored, "lost-wax")
+    assert ms.report.passed, [c.message for c in ms.report.failures]
+    pin = next(p for p in ms.parts if p.name == "hole-insert")
+    assert pin.pull_direction == pytest.approx((-1.0, 0.0, 0.0))
+    # the pin fills the hole exactly and reaches out of the block to be pulled
+    placed = ms.assembled_parts()["hole-insert"]
+    in_hole = placed & hole.transform(ms.cast_placement)
+    assert in_hole.volume == pytest.approx(hole.volume, rel=1e-9)
+    assert placed.volume > 2 * hole.volume
+
+
 def test_lost_wax_refuses_a_design_without_a_chamber():
     """The hand is a printed palm (its fingers are finger designs): nothing to cast."""
     from fabkit.errors import ValidationError
