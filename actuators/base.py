@@ -294,6 +294,14 @@ class Actuator:
                 }
                 for c in self.chambers
             ],
+            "bores": [
+                {"name": b.name, "fit": b.fit, "pull": list(b.pull), "volume_mm3": b.solid.volume}
+                for b in self.bores
+            ],
+            "pockets": [
+                {"insert": q.insert, "description": q.description, "volume_mm3": q.solid.volume}
+                for q in self.pockets
+            ],
             "mass_g": self.mass_g,
             "min_wall_mm": self.min_wall_mm,
             "bounding_box_mm": self.bounds.tolist(),

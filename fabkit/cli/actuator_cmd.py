@@ -66,6 +66,14 @@ def show(morph, spec_path, assignments, as_json) -> None:
             f"  {p['name']:<24} {p['role']:<17} {p['material']:<16} "
             f"{p['volume_mm3']:>10.1f} mm^3 {p['mass_g']:>8.2f} g"
         )
+    if summary["bores"] or summary["pockets"]:
+        click.echo("openings a mold keeps free:")
+    for b in summary["bores"]:
+        label, what = f"bore {b['name']}", f"{b['fit']} fit"
+        click.echo(f"  {label:<24} {what:<35} {b['volume_mm3']:>10.1f} mm^3")
+    for q in summary["pockets"]:
+        label = f"pocket {q['insert']}"
+        click.echo(f"  {label:<24} {q['description']:<35} {q['volume_mm3']:>10.1f} mm^3")
 
 
 @actuator.command("export")

@@ -36,6 +36,19 @@ def test_show_json_keys(runner):
     assert all({"name", "volume_mm3", "mass_g"} <= set(p) for p in data["parts"])
 
 
+def test_show_lists_the_openings_a_mold_keeps_free(runner):
+    data = json.loads(runner.invoke(cli, ["actuator", "show", "finger", "--json"]).output)
+    assert [(b["name"], b["fit"]) for b in data["bores"]] == [("socket", "form")]
+    assert {q["insert"] for q in data["pockets"]} == {"bend-sensor", "force-sensor"}
+    assert all(q["volume_mm3"] > 0 for q in data["pockets"])
+    text = runner.invoke(cli, ["actuator", "show", "finger"]).output
+    assert "bore socket" in text and "pocket force-sensor" in text
+    assert (
+        json.loads(runner.invoke(cli, ["actuator", "show", "ribbed", "--json"]).output)["bores"]
+        == []
+    )
+
+
 def test_show_with_set_units(runner):
     result = runner.invoke(cli, ["actuator", "show", "pleated", "--set", "length=12cm", "--json"])
     assert result.exit_code == 0, result.output
