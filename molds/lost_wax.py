@@ -655,7 +655,7 @@ def _loose_pieces(cast, wax, rods, seats, embedded, actuator, layout, b_lo, b_hi
                 Solid.box_between((xc - rad - c, na, b_lo[2] - 1.0), (xc + rad + c, nb, c_lo[2]))
             )
     for bore in actuator.bores:
-        piece, notch = _bore_pieces(bore, cast, actuator, layout, b_lo, b_hi, f)
+        piece, notch = _bore_pieces(bore, actuator, layout, b_lo, b_hi, f)
         if piece is not None:
             pull = tuple(float(v) for v in layout.to_pour[:3, :3] @ np.asarray(bore.pull, float))
             pieces.append(
@@ -669,7 +669,7 @@ def _loose_pieces(cast, wax, rods, seats, embedded, actuator, layout, b_lo, b_hi
 _BORE_PIECE = {"form": lambda name: f"{name}-insert", "locate": lambda name: f"{name}-mandrel"}
 
 
-def _bore_pieces(bore: Bore, cast, actuator: Actuator, layout, b_lo, b_hi, f: MoldFeatures):
+def _bore_pieces(bore: Bore, actuator: Actuator, layout, b_lo, b_hi, f: MoldFeatures):
     """The pin (or None) and the notch, in the pour frame, that keep ``bore`` free of mold
     material (see :class:`~fabkit.actuators.base.Bore`). Positions are taken along the bore's
     pull direction ``s``; the block's outer face is where ``s`` is largest on it, and the pin
@@ -703,7 +703,8 @@ def _bore_pieces(bore: Bore, cast, actuator: Actuator, layout, b_lo, b_hi, f: Mo
     if end - c <= s_far:
         raise ValidationError(
             f"mold.wall = {f.wall:g}: the {bore.name} mandrel's blind end needs the block to "
-            f"reach {c - end:.2f} mm past the base, it ends at {-s_far:.2f} mm",
+            f"reach {c - end:.2f} mm along {[-v for v in bore.pull]}, it reaches "
+            f"{-s_far:.2f} mm",
             parameter="mold.wall",
             value=f.wall,
         )
