@@ -274,6 +274,19 @@ class Actuator:
     def mass_g(self) -> float:
         return float(sum(r["mass_g"] for r in self.part_summary()))
 
+    def openings(self) -> dict[str, list[dict[str, Any]]]:
+        """JSON-ready bores and pockets: what a mold must keep free or fill with an insert."""
+        return {
+            "bores": [
+                {"name": b.name, "fit": b.fit, "pull": list(b.pull), "volume_mm3": b.solid.volume}
+                for b in self.bores
+            ],
+            "pockets": [
+                {"insert": q.insert, "description": q.description, "volume_mm3": q.solid.volume}
+                for q in self.pockets
+            ],
+        }
+
     def summary(self) -> dict[str, Any]:
         """JSON-ready derived properties (what ``fabkit actuator show`` prints)."""
         measured = self.chamber_volume_ml
@@ -294,14 +307,7 @@ class Actuator:
                 }
                 for c in self.chambers
             ],
-            "bores": [
-                {"name": b.name, "fit": b.fit, "pull": list(b.pull), "volume_mm3": b.solid.volume}
-                for b in self.bores
-            ],
-            "pockets": [
-                {"insert": q.insert, "description": q.description, "volume_mm3": q.solid.volume}
-                for q in self.pockets
-            ],
+            **self.openings(),
             "mass_g": self.mass_g,
             "min_wall_mm": self.min_wall_mm,
             "bounding_box_mm": self.bounds.tolist(),

@@ -94,6 +94,7 @@ def package_files(
         "format": fmt,
         "parts": parts,
         "chambers": chambers,
+        **actuator.openings(),
         "bounding_box_mm": actuator.bounds.tolist(),
         "dimensions_mm": actuator.dimensions_mm,
         "table_box_estimate_ml": actuator.table_box_estimate_ml,

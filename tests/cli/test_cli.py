@@ -104,6 +104,12 @@ def test_export_round_trip(runner, tmp_path, fmt):
     for chamber in manifest["chambers"]:
         mesh = load_mesh(out / chamber["file"], merge=True)
         assert mesh.volume / 1000 == pytest.approx(chamber["volume_ml"], rel=1e-5)
+    assert {b["name"]: b["fit"] for b in manifest["bores"]} == {
+        "core": "locate",
+        "inlet-hole-agonist": "open",
+        "inlet-hole-antagonist": "open",
+    }
+    assert manifest["pockets"] == []
 
 
 def test_export_refuses_overwrite_without_force(runner, tmp_path):
