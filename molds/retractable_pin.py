@@ -93,8 +93,10 @@ def make(
     endplates = [q for q in actuator.parts if q.role == "endplate"]
 
     # ---- outer halves, split on the bending plane (actuator z = 0) --------------------------
-    outline = Solid.rounded_rect_profile(p.width, p.thickness, p.corner_radius, segments * 2)
-    prism = Solid.extrude(outline, x1 - x0, axis="x", offset=x0)
+    # the cavity is the outer layer's own outline (its convex hull: the rounded-rectangle
+    # prism), not one rebuilt at the mold's segment count: rebuilt at 32 segments against a
+    # segment made at 48, the halves' facets cut 8 mm^3 into the cast
+    prism = Solid.hull_of([outer.solid])
     flange = f.flange
     block_lo = np.array([x0, -p.width / 2 - flange, -p.thickness / 2 - w])
     block_hi = np.array([x1, p.width / 2 + flange, p.thickness / 2 + w])
@@ -106,29 +108,18 @@ def make(
     half_hi = (above + ears_hi).cut_all([key_sockets])
 
     # ---- pins, bottom piece with core feature and sockets, sleeve ---------------------------
-    pins = []
-    for ch in actuator.chambers:
-        y = float((ch.solid.bounds[0][1] + ch.solid.bounds[1][1]) / 2)
-        pin = Solid.rod(
-            p.channel_diameter / 2,
-            p.channel_length + f.seat_depth,
-            end_fillet=p.fillet,
-            axis="x",
-            base=(x0 - f.seat_depth, y, 0.0),
-            segments=segments,
-        )
-        pins.append((ch, pin))
+    # Pins, core feature and sleeve are the segment's own channels, core and inner-layer
+    # outline lengthened where they continue into the mold (Solid.stretched keeps every outline
+    # vertex), not rebuilt at the mold's segment count (their facets cut into the cast).
+    out, up = (-1.0, 0.0, 0.0), (1.0, 0.0, 0.0)
+    pins = [(ch, ch.solid.stretched(out, -x0, f.seat_depth - x0)) for ch in actuator.chambers]
     plate = Solid.box_between(
         (x0 - f.seat_depth - w, block_lo[1], block_lo[2]), (x0, block_hi[1], block_hi[2])
     )
-    core = Solid.cylinder(
-        p.core_diameter / 2, x1 - x0 + EMBED_MM, axis="x", base=(x0 - EMBED_MM, 0, 0),
-        segments=segments,
-    )  # fmt: skip
+    inner_hull = Solid.hull_of([inner.solid])
+    core = (inner_hull - inner.solid).without_slivers().stretched(out, -x0, EMBED_MM - x0)
     bottom = (plate + core).cut_all([pin for _, pin in pins])
-    sleeve = Solid.cylinder(
-        p.inner_layer_diameter / 2, x1 - x0 + w, axis="x", base=(x0, 0, 0), segments=segments
-    ) - Solid.cylinder(
+    sleeve = inner_hull.stretched(up, x1, x1 + w) - Solid.cylinder(
         p.core_diameter / 2 + cl, x1 - x0 + cl + 1, axis="x", base=(x0 - 1, 0, 0), segments=segments
     )
 

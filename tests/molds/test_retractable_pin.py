@@ -52,6 +52,17 @@ def test_default_segment_passes_all_seven_checks(ms):
     assert ms.report.passed, [c.message for c in ms.report.failures]
 
 
+@pytest.mark.parametrize("segments", [32, 48])
+def test_the_cavity_is_the_segments_own_outline_at_any_segment_count(cyl, segments):
+    """Halves, pins, core feature and sleeve come from the segment's own solids, so at every
+    pour nothing of the mold intrudes into the cast or overlaps it, not even by a facet (the
+    halves rebuilt at 32 segments around a segment made at 48 cut 8 mm^3 into the cast)."""
+    ms = make_mold_set(cyl, "retractable-pin", segments=segments)
+    for c in ms.report.checks:
+        if c.name.split(":")[-1] in ("no-intrusion", "no-overlap"):
+            assert c.value < 1e-12, (c.name, c.message)
+
+
 def test_every_pour_passes_all_seven_checks(ms):
     sets = pour_sets(ms)
     assert len(sets) == 3
