@@ -305,12 +305,12 @@ def build(params: FingerParams | None = None, *, segments: int = DEFAULT_SEGMENT
     # polygon than the one cut from the base layer: 16 defective edges in a mold at 32)
     g = POCKET_STEP_MM / 4  # under the thinnest film (0.05 mm): the grown box ends inside it
     filled = base + film
-    held = []
+    pocket_voids = []
     for name, pocket in pockets.items():
         lo, hi = pocket.bounds
         void = (Solid.box_between(lo - g, hi + g) - filled).without_slivers()
         sensor = name.removesuffix("-pocket").removesuffix("-seat")
-        held.append(Pocket(sensor, void, SENSORS[sensor]))
+        pocket_voids.append(Pocket(sensor, void, SENSORS[sensor]))
     # the socket as the body has it: the cutting tool clipped at the base face, less the inlet
     # passage's stub in its floor (chamber: the wax core fills it)
     socket_void = (cut_socket & Solid.box_between((0.0, -W, -L), (L, W, L))) - chamber_solid
@@ -335,5 +335,5 @@ def build(params: FingerParams | None = None, *, segments: int = DEFAULT_SEGMENT
             "the tip hole is plugged with solid tubing after casting (Fig. 3-21)",
         ),
         bores=(bore,),
-        pockets=tuple(held),
+        pockets=tuple(pocket_voids),
     )
