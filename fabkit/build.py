@@ -163,7 +163,9 @@ def build_design(
 
         def verify() -> None:
             ms = state["molds"].with_report(mold_verify.verify(state["molds"]))
-            ms.report.raise_for_failures(f"{design.name} ({design.morphology} by {process})")
+            ms.report.raise_for_failures(
+                f"{design.name} ({design.morphology} by {process})", hint="nothing was written"
+            )
             state["molds"] = ms
             for w in ms.report.warnings:
                 result.warnings.append(Warning_(f"mold-{w['code']}", w["message"]))

@@ -150,7 +150,7 @@ def export_mold_set(ms: MoldSet, out_dir: str | Path, *, force: bool = False) ->
     :class:`~fabkit.molds.verify.MoldCheckError` and nothing is written."""
     if ms.report is None:
         ms = ms.with_report(verify(ms))
-    ms.report.raise_for_failures(f"{ms.design} by {ms.process}")
+    ms.report.raise_for_failures(f"{ms.design} by {ms.process}", hint="nothing was written")
     files, manifest = package_files(ms)
     files[MANIFEST] = manifest_bytes(manifest)
     write_files(out_dir, files, force=force)

@@ -71,11 +71,24 @@ CHECK_NAMES = (
 )
 
 
-class MoldCheckError(GeometryError):
-    """A mold set failed verification; ``report`` holds every check."""
+#: What to change when a check fails, by check name (the error's hint).
+REMEDIES = {
+    "bed-fit": "print on a larger printer: --set mold.bed_x=, mold.bed_y=, mold.bed_z= give its "
+    "bed (default 250 x 210 x 210 mm), or make the design smaller",
+    "withdrawal": "a part is locked in: an opening of the design that it does not declare as a "
+    "Bore (a pin would form it), or an undercut along the part's pull direction",
+    "closed-manifold": "a generated solid is broken: please report the design (fabkit --debug)",
+}
 
-    def __init__(self, message: str, report: VerificationReport) -> None:
-        super().__init__(message, hint="fabkit mold check DIR --json lists every check")
+
+class MoldCheckError(GeometryError):
+    """A mold set failed verification; ``report`` holds every check. The hint is the remedy
+    of the first failing check that has one (:data:`REMEDIES`), else ``hint``."""
+
+    def __init__(self, message: str, report: VerificationReport, hint: str | None = None) -> None:
+        names = [c.name.split(":")[-1] for c in report.failures]
+        remedy = next((REMEDIES[n] for n in names if n in REMEDIES), hint)
+        super().__init__(message, hint=remedy)
         self.report = report
 
 
@@ -125,12 +138,13 @@ class VerificationReport:
             "timings_s": dict(self.timings_s),
         }
 
-    def raise_for_failures(self, design: str = "mold set") -> None:
-        """Raise :class:`MoldCheckError` naming each failing check, part and amount."""
+    def raise_for_failures(self, design: str = "mold set", hint: str | None = None) -> None:
+        """Raise :class:`MoldCheckError` naming each failing check, part and amount (nothing
+        is written by the callers that export)."""
         bad = self.failures
         if bad:
             text = "; ".join(f"{c.name} failed: {c.message}" for c in bad)
-            raise MoldCheckError(f"{design}: {text}", self)
+            raise MoldCheckError(f"{design}: {text}", self, hint)
 
 
 # ---- geometry helpers -----------------------------------------------------------------------
@@ -357,7 +371,7 @@ def _shadow_area(solid: Solid, d: np.ndarray) -> float:
 
 def check_bed(ms: MoldSet) -> CheckResult:
     bed = np.asarray(getattr(ms.features, "bed", (250.0, 210.0, 210.0)), float)
-    worst, who = 0.0, None
+    worst, who, size = 0.0, None, (0.0, 0.0, 0.0)
     for p in ms.parts:
         if p.role not in ("mold", "core-mold", "support") or p.material != "pla":
             continue
@@ -366,11 +380,12 @@ def check_bed(ms: MoldSet) -> CheckResult:
         ratio = min(max(e[0] / bed[0], e[1] / bed[1]), max(e[1] / bed[0], e[0] / bed[1]))
         ratio = max(ratio, e[2] / bed[2])
         if ratio > worst:
-            worst, who = float(ratio), p.name
+            worst, who, size = float(ratio), p.name, tuple(float(v) for v in e)
     ok = worst <= BED_LIMIT
     msg = (
-        f"largest printed part {who} uses {100 * worst:.1f} % of the bed "
-        f"({bed[0]:g} x {bed[1]:g} x {bed[2]:g} mm; limit {100 * BED_LIMIT:g} %)"
+        f"largest printed part {who} ({size[0]:.1f} x {size[1]:.1f} x {size[2]:.1f} mm as "
+        f"printed) uses {100 * worst:.1f} % of the bed ({bed[0]:g} x {bed[1]:g} x "
+        f"{bed[2]:g} mm; limit {100 * BED_LIMIT:g} %)"
     )
     return CheckResult("bed-fit", ok, worst, BED_LIMIT, None if ok else who, msg)
 

@@ -29,7 +29,7 @@ def _package(force: bool, out_dir: str) -> dict:
     fish_asm = build_fish()
     files, tail_manifest = tail_files(fish_asm.tail, prefix="tail/")
     ms = make_mold_set(fish_asm.tail, "lost-wax")
-    ms.report.raise_for_failures("fish tail by lost-wax")
+    ms.report.raise_for_failures("fish tail by lost-wax", hint="nothing was written")
     m_files, mold_manifest = mold_files(ms)
     files.update({f"molds/{k}": v for k, v in m_files.items()})
     files["molds/manifest.json"] = manifest_bytes(mold_manifest)

@@ -23,4 +23,4 @@ def check(directory: str, as_json: bool) -> None:
             click.echo(f"{'ok  ' if c.passed else 'FAIL'} {c.name:<22} {c.message}")
         for w in report.warnings:
             click.echo(f"warn {w['code']:<22} {w['message']}")
-    report.raise_for_failures(directory)
+    report.raise_for_failures(directory, hint="add --json to list every check's value and limit")

@@ -98,3 +98,18 @@ def test_export_refuses_existing_and_wrong_process(exported):
         ],
     )
     assert bad.exit_code == 2 and "mold.wall" in bad.output
+
+
+def test_a_design_too_big_for_the_bed_names_the_size_and_how_to_fix_it(tmp_path):
+    """The cylindrical lost-wax mold on a 40 mm bed: exit 2, the part's printed size and the
+    bed in the message, the mold.bed_* settings as the hint, nothing written; with the bed set,
+    the same export passes."""
+    out = tmp_path / "cyl"
+    args = ["mold", "export", "cylindrical", "--process", "lost-wax", "--out", str(out)]
+    small = CliRunner().invoke(cli, [*args, "--set", "mold.bed_x=40mm", "--set", "mold.bed_y=4cm"])
+    assert small.exit_code == 2
+    assert "bed-fit failed" in small.output and "as printed" in small.output
+    assert "(40 x 40 x 210 mm; limit 100 %)" in small.output
+    assert "hint: print on a larger printer: --set mold.bed_x=" in small.output
+    assert not out.exists()
+    assert CliRunner().invoke(cli, args).exit_code == 0

@@ -245,7 +245,7 @@ def test_a_declared_bore_gets_a_pin_and_an_undeclared_one_fails_withdrawal():
     from dataclasses import replace
 
     from fabkit.actuators.base import Bore
-    from fabkit.molds.verify import WITHDRAW_LIMIT_MM3
+    from fabkit.molds.verify import WITHDRAW_LIMIT_MM3, MoldCheckError
 
     drilled, hole = _drilled_pleated()
     assert drilled.check() == []
@@ -253,6 +253,9 @@ def test_a_declared_bore_gets_a_pin_and_an_undeclared_one_fails_withdrawal():
     failed = {c.name: c for c in locked.report.failures}
     assert set(failed) == {"withdrawal"}
     assert failed["withdrawal"].value > 100 * WITHDRAW_LIMIT_MM3
+    with pytest.raises(MoldCheckError, match="withdrawal failed: outer-mold-") as err:
+        locked.report.raise_for_failures("drilled", hint="nothing was written")
+    assert "declare as a Bore" in err.value.hint  # the check's remedy, before the fallback
 
     bored = replace(drilled, bores=(Bore("hole", hole, (-1.0, 0.0, 0.0), "form", "test"),))
     ms = make_mold_set(bored, "lost-wax")
