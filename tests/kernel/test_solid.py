@@ -288,3 +288,24 @@ def test_prism_along_sweeps_the_outline_grown_by_the_offset(r, grow, start, leng
     assert pin.volume / length == pytest.approx(area, rel=1e-6)
     centre = (lo[1:] + hi[1:]) / 2
     np.testing.assert_allclose(centre, [1.0, -2.0], atol=r * 0.02)
+
+
+def test_prism_along_an_oblique_direction_sweeps_the_section_normal_to_it():
+    """A box turned so its long axis lies along an oblique unit d: seen along d its outline is
+    its 3 x 2 end face, and the prism spans exactly start..stop along d."""
+    d = np.array([1.0, 2.0, 2.0]) / 3.0
+    long_box = Solid.box_between((-1.5, -1.0, 0.0), (1.5, 1.0, 10.0))
+    # rotate +z onto d: columns are an orthonormal frame whose third column is d
+    e1 = np.cross([0.0, 0.0, 1.0], d)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(d, e1)
+    turn = np.eye(4)
+    turn[:3, :3] = np.column_stack([e1, e2, d])
+    tilted = long_box.transform(turn)
+    prism = tilted.prism_along(tuple(d), -4.0, 6.0, grow=0.25)
+    # rel 1e-7: the kernel snaps cross-section coordinates to its grid (Solid.extrude)
+    assert prism.volume == pytest.approx((3.0 + 0.5) * (2.0 + 0.5) * 10.0, rel=1e-7)
+    span = np.asarray(prism.manifold.to_mesh64().vert_properties)[:, :3] @ d
+    assert span.min() == pytest.approx(-4.0, abs=1e-9) and span.max() == pytest.approx(
+        6.0, abs=1e-9
+    )
