@@ -6,7 +6,20 @@ import click
 
 from fabkit.errors import ValidationError
 
-json_option = click.option("--json", "as_json", is_flag=True, help="Print JSON for machines.")
+
+def _note_json(ctx: click.Context, _param: click.Parameter, value: bool) -> bool:
+    """Record a ``--json`` caller in the shared context object, so an error is JSON too."""
+    if value:
+        ctx.ensure_object(dict)["json"] = True
+    return value
+
+
+def json_flag(help_text: str = "Print JSON for machines."):
+    """The ``--json`` flag (``as_json``); errors are then also printed as JSON on stdout."""
+    return click.option("--json", "as_json", is_flag=True, help=help_text, callback=_note_json)
+
+
+json_option = json_flag()
 spec_option = click.option(
     "--spec", "spec_path", type=click.Path(dir_okay=False), help="Design spec TOML file."
 )

@@ -70,6 +70,8 @@ class FabkitGroup(click.Group):
         except FabkitError as exc:
             if (ctx.obj or {}).get("debug"):
                 raise
+            if (ctx.obj or {}).get("json"):
+                click.echo(_error_json(exc))
             click.echo(f"error: {exc}", err=True)
             if exc.hint:
                 click.echo(f"hint: {exc.hint}", err=True)
@@ -79,6 +81,22 @@ class FabkitGroup(click.Group):
                 raise
             click.echo(f"error: {exc}", err=True)
             ctx.exit(2)
+
+
+def _error_json(exc) -> str:
+    """The error as one JSON object on stdout, for a ``--json`` caller: its kind, message,
+    hint, the parameter and value it names, and a failed mold check's whole report."""
+    import json
+
+    body = {"type": type(exc).__name__, "message": str(exc), "hint": exc.hint}
+    for key in ("parameter", "value"):
+        if hasattr(exc, key):
+            value = getattr(exc, key)
+            body[key] = value if isinstance(value, str | int | float | bool | None) else repr(value)
+    report = getattr(exc, "report", None)
+    if report is not None:
+        body["report"] = report.to_dict()
+    return json.dumps({"error": body}, default=str)
 
 
 @click.group(cls=FabkitGroup, context_settings={"help_option_names": ["-h", "--help"]})

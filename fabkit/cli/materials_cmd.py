@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import click
 
+from fabkit.cli.common import json_flag
 from fabkit.cli.output import emit_json, emit_table
 
 
@@ -17,7 +18,7 @@ def materials() -> None:
 
 
 @materials.command("list")
-@click.option("--json", "as_json", is_flag=True, help="Print a JSON list of materials.")
+@json_flag("Print a JSON list of materials.")
 def list_cmd(as_json: bool) -> None:
     """List every material (key, name, Shore, density g/cm3, E MPa, fits)."""
     from fabkit.materials import all_materials
@@ -62,7 +63,7 @@ _UNITS = {
 
 @materials.command("show")
 @click.argument("name")
-@click.option("--json", "as_json", is_flag=True, help="Print the material as JSON.")
+@json_flag("Print the material as JSON.")
 def show_cmd(name: str, as_json: bool) -> None:
     """Show every field of material NAME (key or display name) with its source."""
     from fabkit.materials import get_material

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import click
 
+from fabkit.cli.common import json_flag
+
 
 @click.command("plot")
 @click.argument("name")
@@ -15,7 +17,7 @@ import click
     help="PNG file to write (default: <key>-fits.png).",
 )
 @click.option("--force", is_flag=True, help="Overwrite an existing file.")
-@click.option("--json", "as_json", is_flag=True, help="Print the file and the fits as JSON.")
+@json_flag("Print the file and the fits as JSON.")
 def plot(name: str, out: str | None, force: bool, as_json: bool) -> None:
     """Plot every hyperelastic fit of material NAME with its tensile strength marked."""
     from fabkit.analysis.hyperelastic import fits_plot_png

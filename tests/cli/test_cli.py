@@ -49,6 +49,20 @@ def test_show_lists_the_openings_a_mold_keeps_free(runner):
     )
 
 
+def test_an_error_under_json_is_a_json_object_on_stdout(runner):
+    """Machines get the error as JSON on stdout (type, message, parameter, value, hint) and
+    exit 2; people get the one-line message on stderr, as without --json."""
+    bad = runner.invoke(cli, ["actuator", "show", "ribbed", "--set", "channel_count=-3", "--json"])
+    assert bad.exit_code == 2
+    err = json.loads(bad.stdout)["error"]
+    assert err["type"] == "ValidationError"
+    assert (err["parameter"], err["value"]) == ("ribbed.channel_count", -3)
+    assert "must be at least 1" in err["message"]
+    assert bad.stderr.startswith("error: ribbed.channel_count = -3")
+    plain = runner.invoke(cli, ["actuator", "show", "ribbed", "--set", "channel_count=-3"])
+    assert plain.exit_code == 2 and plain.stdout == ""
+
+
 def test_show_with_set_units(runner):
     result = runner.invoke(cli, ["actuator", "show", "pleated", "--set", "length=12cm", "--json"])
     assert result.exit_code == 0, result.output
