@@ -122,6 +122,22 @@ class Bore:
         d = np.asarray(self.pull, float)
         if d.shape != (3,) or abs(float(np.linalg.norm(d)) - 1.0) > 1e-9:
             raise GeometryError(f"bore {self.name}: pull {self.pull!r} must be a unit 3-vector")
+        # a pin leaves through the mouth: it must be one flat face normal to ``pull`` that
+        # covers the bore's whole outline (a slanted or stepped mouth would hold the pin)
+        mesh = self.solid.manifold.to_mesh64()
+        verts = np.asarray(mesh.vert_properties, float)[:, :3]
+        tris = verts[np.asarray(mesh.tri_verts)]
+        s = tris @ d
+        on_mouth = np.all(np.abs(s - s.max()) <= 1e-9, axis=1)
+        normals = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0])
+        mouth_area = 0.5 * float(np.sum(normals[on_mouth] @ d))
+        outline_area = self.solid.prism_along(d, 0.0, 1.0).volume  # unit-length prism
+        if not mouth_area >= outline_area * (1.0 - 1e-6):
+            raise GeometryError(
+                f"bore {self.name}: its mouth (the face furthest along pull {self.pull}) covers "
+                f"{mouth_area:.4g} of its {outline_area:.4g} mm^2 outline; it must be one flat "
+                "face normal to pull"
+            )
 
     def span(self) -> tuple[float, float]:
         """(inner end, mouth) as positions along ``pull`` (mm)."""

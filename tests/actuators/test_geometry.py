@@ -213,6 +213,12 @@ def test_check_reports_each_kind_of_defect(default_actuators):
         Bore("x", through_body.solid, (-1.0, 0.0, 0.0), "press")
     with pytest.raises(GeometryError, match="unit 3-vector"):
         Bore("x", through_body.solid, (-2.0, 0.0, 0.0), "form")
+    # a mouth that is not one flat face normal to the pull would hold the pin
+    box = Solid.box_between((0.0, 0.0, 0.0), (10.0, 4.0, 4.0))
+    slant = Solid.box_between((-5.0, -1.0, -1.0), (5.0, 5.0, 10.0)).rotate((0.0, 0.0, 20.0))
+    with pytest.raises(GeometryError, match="must be one flat face normal to pull"):
+        Bore("slanted", box - slant.translate((-2.0, 0.0, 0.0)), (-1.0, 0.0, 0.0), "form")
+    assert Bore("square", box, (-1.0, 0.0, 0.0), "form").span() == (-10.0, 0.0)
 
     assert act.check() == []
 
