@@ -422,10 +422,28 @@ def _support_rod(chamber: Chamber, to_pour: np.ndarray, f: MoldFeatures, segment
                 radius = pa.diameter / 2
             length = float(abs((xb - xa) @ da))
             start = centre + da * f.seat_depth
-            rod = axis_cylinder(radius, start, -da, length + 2 * f.seat_depth, segments)
+            rod = _passage_rod(solid, centre, radius, -da, length + 2 * f.seat_depth, start)
+            if rod is None:
+                rod = axis_cylinder(radius, start, -da, length + 2 * f.seat_depth, segments)
             pull = tuple(float(v) for v in db) if pb.kind == "plug" else tuple(map(float, da))
             return rod, pull, chamber.name, (pa.name, pb.name)
     return None
+
+
+def _passage_rod(solid: Solid, centre, radius: float, d, length: float, start) -> Solid | None:
+    """The rod as the passage's own outline swept along unit ``d`` from ``start`` for
+    ``length``: the section of ``solid`` (the chamber) in a thin slab at ``centre``, seen along
+    ``d``. A rod rebuilt at the mold's segment count pokes out of a passage made at another
+    (0.1-0.3 mm^3 along its length). None when the slab meets more than the passage."""
+    d = np.asarray(d, float)
+    half = np.full(3, 1.5 * radius)
+    k = int(np.argmax(np.abs(d)))
+    half[k] = 1e-3
+    piece = solid & Solid.box_between(centre - half, centre + half)
+    if piece.is_empty or len(piece.components()) != 1:
+        return None
+    s0 = float(np.asarray(start, float) @ d)
+    return piece.prism_along(tuple(d), s0, s0 + length)
 
 
 def _portless(actuator: Actuator, chamber: Chamber) -> ValidationError:

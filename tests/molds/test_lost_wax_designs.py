@@ -213,6 +213,17 @@ def test_cylindrical_wax_cores_stand_on_blind_rods(cylindrical_set):
         assert all(rod.withdraw_order > q.withdraw_order for q in halves)
 
 
+@pytest.mark.parametrize("name", ["pleated", "fish_tail"])
+def test_support_rods_are_the_passages_own_outline_at_any_segment_count(name):
+    """A mold at 32 segments around a design made at 48: the support rods are swept from the
+    passage's own section, so they do not poke into the cast (0.12-0.26 mm^3 each when they
+    were cylinders rebuilt at 32)."""
+    ms = make_mold_set(_build(name), "lost-wax", segments=32)
+    intrusion = ms.report.check("no-intrusion").value * ms.cast.volume
+    assert intrusion < 1e-4  # mm^3
+    assert ms.report.passed
+
+
 def test_lost_wax_refuses_a_chamber_without_a_port():
     """The ribbed segment's channels are pierced after casting (Process 3.1 step 9): a wax core
     there could be neither held nor melted out."""
