@@ -13,6 +13,7 @@ from __future__ import annotations
 import io
 import os
 import random
+from functools import partial
 
 import pytest
 import trimesh
@@ -44,9 +45,11 @@ PAIRS = [
 ]
 
 
-def fuzzed_design(name: str, index: int):
-    """The ``index``-th valid perturbed design of morphology ``name``: (params dict, actuator)."""
+def fuzzed_design(name: str, index: int, segments: int | None = None):
+    """The ``index``-th valid perturbed design of morphology ``name``: (params dict, actuator),
+    built at ``segments`` (default: the generator's)."""
     morph = get_morphology(name)
+    build = morph.build if segments is None else partial(morph.build, segments=segments)
     defaults = {k: v for k, v in morph.params_class().to_dict().items() if isinstance(v, float)}
     rng = random.Random(f"fabkit-fuzz/{name}/{index}")
     for _ in range(MAX_DRAWS):
@@ -56,7 +59,7 @@ def fuzzed_design(name: str, index: int):
             if rng.random() < SHARE
         }
         try:
-            return kw, morph.build(morph.params_class(**kw))
+            return kw, build(morph.params_class(**kw))
         except ValidationError:
             continue
     raise AssertionError(f"{name}: no valid design in {MAX_DRAWS} draws")
@@ -81,6 +84,18 @@ def test_fuzzed_design_molds_pass_every_check(name, process, index):
         f for f, data in files.items() if f.endswith(".stl") and not _reloaded_is_sound(data)
     ]
     assert not unsound, (kw, unsound)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "process"), PAIRS)
+def test_fuzzed_design_molds_at_another_segment_count(name, process):
+    """A design built at 32 segments molded at 64: every mold part is made from the design's
+    own solids (outlines, passages, bores), so the checks pass whatever the two counts are."""
+    kw, act = fuzzed_design(name, DESIGNS, segments=32)
+    assert act.check() == [], kw
+    ms = make_mold_set(act, process, segments=64)
+    failures = {c.name: c.message for c in ms.report.checks if not c.passed}
+    assert not failures, (kw, failures)
 
 
 @pytest.mark.slow
