@@ -1,11 +1,11 @@
 """Mold-set time per stage (generate, verify, export) for each morphology and process.
 
-Run: ``python benchmarks/bench_molds.py``. For each default design and each registered process
-that can make it (lost wax can make any chamber with a port, so only the morphologies issue 3
-names are run with it), prints the best of REPEATS runs of each stage, the total beside the
-target (a full mold set with verification under 2 s per default design, issue 3) and their
-ratio, and whether all seven checks passed. Processes whose module is not installed yet are
-listed as unavailable. The build sheet (numbers and BUILD.md, without the matplotlib previews)
+Run: ``python benchmarks/bench_molds.py``. For each default design issue 3 names and each
+registered process that can make it, prints the best of REPEATS runs of each stage, the total
+beside the target (a full mold set with verification under 2 s per default design, issue 3) and
+their ratio, and whether all seven checks passed. A process that refuses a design (lost wax and
+the ribbed segment's portless channels) says why; processes whose module is not installed yet
+are listed as unavailable. The build sheet (numbers and BUILD.md, without the matplotlib previews)
 is timed as an extra column outside the target.
 """
 
@@ -14,7 +14,9 @@ from __future__ import annotations
 import time
 
 from fabkit.actuators import get_morphology
+from fabkit.errors import ValidationError
 from fabkit.molds import REGISTRY as PROCESSES
+from fabkit.molds import processes_for
 from fabkit.molds.buildsheet import build_markdown, make_build_sheet
 from fabkit.molds.export import package_files
 from fabkit.molds.verify import verify
@@ -23,14 +25,8 @@ from fabkit.molds.verify import verify
 TARGET_S = 2.0
 REPEATS = 2
 
-#: Morphology -> processes to time (issue 3's benchmark list).
-CASES: dict[str, tuple[str, ...]] = {
-    "ribbed": ("lamination", "lost-wax"),
-    "cylindrical": ("retractable-pin",),
-    "pleated": ("lost-wax",),
-    "fish_tail": ("lost-wax",),
-    "finger": ("lost-wax",),
-}
+#: The morphologies to time (issue 3's benchmark list), each by every process that can make it.
+CASES = ("ribbed", "cylindrical", "pleated", "fish_tail", "finger")
 
 
 def measure(morphology: str, process: str) -> tuple[float, float, float, float, bool, int]:
@@ -65,13 +61,17 @@ def main() -> None:
     )
     print(header)
     print("-" * len(header))
-    for morphology, processes in CASES.items():
-        for process in processes:
+    for morphology in CASES:
+        for process in processes_for(morphology):
             proc = PROCESSES[process]
             if not proc.available:
                 print(f"{morphology:<12}{process:<17}  not available in this version yet")
                 continue
-            g, v, e, s, passed, n = measure(morphology, process)
+            try:
+                g, v, e, s, passed, n = measure(morphology, process)
+            except ValidationError as exc:
+                print(f"{morphology:<12}{process:<17}  refused: {str(exc).split(': ', 1)[-1]}")
+                continue
             total = g + v + e
             print(
                 f"{morphology:<12}{process:<17}{n:>6}{g:>11.3f}{v:>10.3f}{e:>10.3f}{total:>9.3f}"

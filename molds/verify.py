@@ -59,6 +59,8 @@ WITHDRAW_FIRST_MM = (0.05, 0.5)
 
 #: Relative volumes under this are kernel round-off (exactly touching solids), not contact.
 NOISE = 1e-9
+#: Absolute volumes (mm^3) under this are round-off of solids that touch face to face.
+TOUCH_MM3 = 1e-6
 
 CHECK_NAMES = (
     "closed-manifold",
@@ -338,17 +340,26 @@ def _withdraw_collision(ms, stage, part: MoldPart, parts, in_place) -> tuple[flo
     # obstacles one by one (a union of the cast with its cores costs more than the tests)
     obstacles = [o for o in others if _boxes_meet(o, swept)]
 
-    def met(t: float) -> float:
+    hits: dict[int, dict[float, float]] = {}
+    for t in dists:
         moved = solid.translate(d * t)
-        return sum((moved & o).volume for o in obstacles if _boxes_meet(moved, o))
-
-    # what the part meets where it sits is the no-intrusion check's (faceting: a rod made at the
-    # mold's segment count in a passage made at the actuator's pokes out by microns along its
-    # whole length); withdrawal counts only what the move adds to it
-    start = met(0.0)
+        for i, o in enumerate(obstacles):
+            if _boxes_meet(moved, o):
+                v = (moved & o).volume
+                if v > 0.0:
+                    hits.setdefault(i, {})[t] = v
+    # What the part meets where it sits is the no-intrusion and no-overlap checks' (a part
+    # rebuilt at another segment count than the design pokes out by microns along its whole
+    # length): withdrawal counts, obstacle by obstacle, only what the move adds to it. The start
+    # pose is measured only against obstacles the move meets by more than round-off (touching
+    # faces are slow to cut, and what they leave is noise).
+    start = {
+        i: (solid & obstacles[i]).volume if max(by_t.values()) > TOUCH_MM3 else 0.0
+        for i, by_t in hits.items()
+    }
     worst, at = 0.0, 0.0
     for t in dists:
-        v = met(t) - start
+        v = sum(max(0.0, by_t.get(t, 0.0) - start[i]) for i, by_t in hits.items())
         if v > worst:
             worst, at = v, t
     return worst, at
