@@ -116,6 +116,22 @@ def _vent_points(cavity: Solid, section, spout_xy, f: MoldFeatures) -> list[np.n
     return list(lowest.values())
 
 
+def _closing_pour(layers, inserts) -> list[int]:
+    """For each pocket insert, the index of the first later pour whose rubber reaches it (the
+    pour it is glued in before); the second pour when none does."""
+    out = []
+    for _, solid in inserts:
+        lo, hi = solid.bounds
+        near = Solid.box_between(lo - 0.01, hi + 0.01)
+        touching = [
+            k
+            for k, layer in enumerate(layers)
+            if k > 0 and any((near & s).volume > 0 for _, s in layer)
+        ]
+        out.append(touching[0] if touching else 1)
+    return out
+
+
 def _steps(actuator, layers, wax, rods, core_pour, z_split, pieces, plugs, sensors) -> list[Step]:
     """Process 3.3 steps 1-13 with this design's materials and quantities."""
     bw = get_material(WAX)
@@ -157,16 +173,18 @@ def _steps(actuator, layers, wax, rods, core_pour, z_split, pieces, plugs, senso
         (f"Mix and degas {body_mat.name}.", "3.3 step 6"),
         (f"Pour {body_ml:.1f} ml of {body_mat.name} and let it cure (Fig. 3-11 D).", "3.3 step 7"),
     ]
-    for layer in layers[1:]:
+    closes = _closing_pour(layers, sensors)
+    for k, layer in enumerate(layers[1:], start=1):
         m = get_material(layer[0][0].material)
         ml = mm3_to_ml(sum(s.volume for _, s in layer))
+        glued = [p.name for (p, _), c in zip(sensors, closes, strict=True) if c == k]
         steps.append(
             (
                 (
-                    f"Glue the {' and '.join(p.name for p, _ in sensors)} into "
-                    f"{'their pockets' if len(sensors) > 1 else 'its pocket'} on the cured "
+                    f"Glue the {' and '.join(glued)} into "
+                    f"{'their pockets' if len(glued) > 1 else 'its pocket'} on the cured "
                     "layer (Fig. 3-21 d). "
-                    if sensors
+                    if glued
                     else ""
                 )
                 + f"Pour {ml:.1f} ml of {m.name} on top of the cured pleats to form the "

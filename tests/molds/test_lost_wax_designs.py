@@ -493,3 +493,14 @@ def test_fuzzed_lost_wax_designs_verify(name, kw, segments):
     assert act.check() == []
     report = make_mold_set(act, "lost-wax", segments=segments).report
     assert report.passed, [c.message for c in report.failures]
+
+
+def test_a_pocket_insert_is_glued_in_before_the_pour_that_reaches_it():
+    from fabkit.molds.lost_wax_steps import _closing_pour
+
+    insert = Solid.box_between((0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
+    far = Solid.box_between((10.0, 10.0, 10.0), (11.0, 11.0, 11.0))
+    touching = Solid.box_between((1.0, 0.0, 0.0), (2.0, 1.0, 1.0))  # face to face
+    layers = [[(None, touching)], [(None, far)], [(None, touching)]]
+    assert _closing_pour(layers, [(None, insert)]) == [2]  # the first pour does not count
+    assert _closing_pour(layers[:2], [(None, insert)]) == [1]  # none reaches it: the second
