@@ -35,9 +35,9 @@ SEGMENTS = 32
 MAX_DRAWS = 100
 
 #: Lost wax needs a port on every chamber (the ribbed channels are pierced after casting) and
-#: the hand is an assembly of fingers with no chamber of its own: both are refused (tested in
-#: test_lost_wax_designs.py). The ribbed designs are fuzzed by lamination, the hand's palm at
-#: the actuator level.
+#: the hand is a printed palm with no chamber (its fingers are finger designs): both are refused
+#: (tested in test_lost_wax_designs.py). The ribbed designs are fuzzed by lamination, the palm
+#: at the actuator level.
 REFUSED = {("ribbed", "lost-wax"), ("hand", "lost-wax")}
 
 PAIRS = [
