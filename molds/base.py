@@ -33,6 +33,13 @@ ORIENTATIONS: dict[str, np.ndarray] = {
 }
 
 
+def box_corners(lo, hi) -> np.ndarray:
+    """The eight corners (8 x 3) of the axis-aligned box from ``lo`` to ``hi``."""
+    return np.array(
+        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])], float
+    )
+
+
 def print_transform(solid_assembled: Solid, orientation: str | np.ndarray) -> np.ndarray:
     """4x4 transform from the assembled frame to the print frame for ``orientation`` (a name
     from :data:`ORIENTATIONS` or a 4x4 matrix): rotate, then put the bounds' minimum at 0."""

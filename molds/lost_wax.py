@@ -36,7 +36,7 @@ from fabkit.actuators.base import Actuator, Bore, Chamber
 from fabkit.errors import GeometryError, ValidationError
 from fabkit.solid import DEFAULT_SEGMENTS, Solid
 
-from .base import CAST_STAGE, MoldPart, MoldSet, OpenFace, Pour
+from .base import CAST_STAGE, MoldPart, MoldSet, OpenFace, Pour, box_corners
 from .features import (
     MoldFeatures,
     axis_cylinder,
@@ -469,7 +469,7 @@ def _blind_rod(chamber: Chamber, to_pour: np.ndarray, held, f: MoldFeatures, seg
     rot, shift = to_pour[:3, :3], to_pour[:3, 3]
     solid = chamber.solid.transform(to_pour)
     verts, _ = solid.arrays()
-    corners = np.array([[x, y, z] for x in held[:, 0] for y in held[:, 1] for z in held[:, 2]])
+    corners = box_corners(*held)
     for port in chamber.ports:
         if port.kind == "plug":
             continue
@@ -705,7 +705,7 @@ def _bore_pieces(bore: Bore, actuator: Actuator, layout, b_lo, b_hi, f: MoldFeat
     c = f.clearance
     d = np.asarray(bore.pull, float)
     to_act = np.linalg.inv(layout.to_pour)
-    s_block = (_corners(b_lo, b_hi) @ to_act[:3, :3].T + to_act[:3, 3]) @ d
+    s_block = (box_corners(b_lo, b_hi) @ to_act[:3, :3].T + to_act[:3, 3]) @ d
     s_far, s_out = float(s_block.min()), float(s_block.max())
     inner, mouth = bore.span()
     handle = s_out + PIN_HANDLE_MM
@@ -716,7 +716,7 @@ def _bore_pieces(bore: Bore, actuator: Actuator, layout, b_lo, b_hi, f: MoldFeat
         pin = bore.solid.stretched(d, mouth, handle)
         notch = bore.solid.prism_along(d, inner - NOTCH_PAST_MM, handle + 1.0, grow=c)
         return pin.transform(layout.to_pour), notch.transform(layout.to_pour)
-    through = inner <= float((_corners(*actuator.bounds) @ d).min()) + 1e-6
+    through = inner <= float((box_corners(*actuator.bounds) @ d).min()) + 1e-6
     end = inner - f.wall / 2.0 if through else inner
     if end - c <= s_far:
         raise ValidationError(
@@ -729,10 +729,3 @@ def _bore_pieces(bore: Bore, actuator: Actuator, layout, b_lo, b_hi, f: MoldFeat
     pin = bore.solid.prism_along(d, end, handle, grow=-c / 2.0)
     notch = bore.solid.prism_along(d, end - c, handle + 1.0, grow=c / 2.0)
     return pin.transform(layout.to_pour), notch.transform(layout.to_pour)
-
-
-def _corners(lo, hi) -> np.ndarray:
-    """The eight corners of the box ``lo``-``hi`` (8 x 3)."""
-    return np.array(
-        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])], float
-    )

@@ -28,7 +28,7 @@ import numpy as np
 from fabkit.errors import GeometryError
 from fabkit.solid import Solid
 
-from .base import CAST_STAGE, MoldPart, MoldSet
+from .base import CAST_STAGE, MoldPart, MoldSet, box_corners
 
 #: Check limits (issue 3).
 INTRUSION_LIMIT = 1e-3  # fraction of the cast volume
@@ -322,10 +322,7 @@ def _withdraw_collision(ms, stage, part: MoldPart, parts, in_place) -> tuple[flo
     solid = parts[part.name]
     d = np.asarray(part.pull_direction, float)
     lo, hi = solid.bounds
-    corners = np.array(
-        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
-    )
-    extent = float(np.ptp(corners @ d))
+    extent = float(np.ptp(box_corners(lo, hi) @ d))
     # an obstacle slips between two samples only if the step exceeds the part's chord along
     # the pull; the mean chord (volume / shadow area) sets the step, never under the minimum
     step = max(WITHDRAW_STEP_MM, 0.5 * part.volume_mm3 / max(_shadow_area(solid, d), 1e-9))
