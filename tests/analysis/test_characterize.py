@@ -77,6 +77,35 @@ def test_small_fill_is_air_compression(results):
     assert max(slopes) / min(slopes) < 1.1
 
 
+def _pressure_slopes(results, volumes_m3):
+    """dp/dV of each fill at ``volumes_m3`` (central differences on the sampled curves)."""
+    return {
+        n: np.gradient(np.interp(volumes_m3, r.volume_m3, r.pressure_pa), volumes_m3)
+        for n, r in results.items()
+    }
+
+
+def test_dp_dv_similar_up_to_20_ml(results):
+    """Thesis 3.2.2.4 (first observation, first half): dp/dV is similar among the morphologies
+    for inputs up to about 20 ml. The model: within 10 % of each other at every ml."""
+    slopes = np.array(list(_pressure_slopes(results, np.linspace(1e-6, 20e-6, 20)).values()))
+    assert np.all(slopes.max(axis=0) / slopes.min(axis=0) < 1.10)
+
+
+def test_dp_dv_order_above_25_ml(results):
+    """Thesis 3.2.2.4 (first observation, second half): above 25 ml the pleated segment has the
+    highest dp/dV, then the cylindrical, then the ribbed. In the model the order sets in at
+    28.5 ml (docs/reproductions.md) and then holds to the end of the cylindrical fill: the
+    test asks for it from within 5 ml of the thesis' 25 ml on."""
+    end = results["cylindrical"].volume_m3[-1]
+    volumes = np.arange(20e-6, end - 1e-6, 0.5e-6)
+    s = _pressure_slopes(results, volumes)
+    ordered = (s["pleated"] > s["cylindrical"]) & (s["cylindrical"] > s["ribbed"])
+    disordered = np.nonzero(~ordered)[0]
+    onset = volumes[disordered[-1] + 1] if disordered.size else volumes[0]
+    assert ordered[volumes >= onset].all() and onset <= 30e-6
+
+
 def test_given_volumes_are_kept_and_truncated():
     act = _actuator("ribbed")
     r = characterize(act, [0.0, 1e-6, 5e-6])
@@ -131,6 +160,54 @@ def test_equal_energy_cylindrical_blocks_hardest(results):
     for e in _energies(results, "blocking_energy_j"):
         force = {n: _at(r.blocking_energy_j, r.blocking_force_n, e) for n, r in results.items()}
         assert force["cylindrical"] > max(force["ribbed"], force["pleated"])
+
+
+def _energy_at_angle(r, angle_rad):
+    return _at(r.angle_rad, r.energy_j, angle_rad)
+
+
+def test_cylindrical_needs_most_energy_per_angle(results):
+    """Thesis 3.2.2.4 (fourth observation, first half): the cylindrical segment needs the most
+    fluid energy for a given bend angle, over every angle it reaches."""
+    top = results["cylindrical"].angle_rad[-1]
+    for angle in np.linspace(0.05 * top, top, 20):
+        energy = {n: _energy_at_angle(r, angle) for n, r in results.items()}
+        assert energy["cylindrical"] > max(energy["ribbed"], energy["pleated"])
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the two need the same energy only near 9.5 deg: the pleated segment needs 0.53x "
+    "the ribbed one's at 2 deg and 2.5x at 40 deg (3.2x at 80). Past ~15 deg the ribbed slots "
+    "balloon (their end walls grow with the lumen, x4 by the fit's strain limit) and bend on "
+    "ever less energy, while the stiffer Mold Star pleats stay near their rest shape "
+    "(docs/reproductions.md)",
+)
+def test_ribbed_and_pleated_need_similar_energy_for_every_bend(results):
+    """Thesis 3.2.2.4 (fourth observation, second half) "over the range of inputs": the same
+    energy within 25 % (our reading of "approximately") at every angle the ribbed reaches."""
+    top = results["ribbed"].angle_rad[-1]
+    for angle in np.linspace(0.05 * top, top, 20):
+        e_rib = _energy_at_angle(results["ribbed"], angle)
+        e_pl = _energy_at_angle(results["pleated"], angle)
+        assert e_pl == pytest.approx(e_rib, rel=0.25)
+
+
+def test_pleated_needs_most_energy_per_force_above_1_j(results):
+    """Thesis 3.2.2.4 (fifth observation, first half): for inputs above 1 J the pleated
+    segment needs more fluid energy than the ribbed and cylindrical ones for a given tip
+    force. In the model neither of those two takes 1 J before its limit, so wherever the
+    pleated segment needs more than 1 J for a force the others reach, they need less."""
+    pl = results["pleated"]
+    f_1j = _at(pl.blocking_energy_j, pl.blocking_force_n, 1.0)
+    compared = 0
+    for name in ("ribbed", "cylindrical"):
+        r = results[name]
+        for force in np.linspace(f_1j, r.blocking_force_n[-1], 11)[1:]:
+            e_other = _at(r.blocking_force_n, r.blocking_energy_j, force)
+            assert _at(pl.blocking_force_n, pl.blocking_energy_j, force) > max(1.0, e_other)
+            compared += 1
+    assert compared == 20 and results["cylindrical"].blocking_force_n[-1] > f_1j
 
 
 def test_cylindrical_angle_flat_then_linear(results):
