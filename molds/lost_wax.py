@@ -33,13 +33,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from fabkit.actuators.base import Actuator, Bore, Chamber
-from fabkit.errors import GeometryError, ValidationError
+from fabkit.errors import ValidationError
 from fabkit.solid import DEFAULT_SEGMENTS, Solid
 
 from .base import CAST_STAGE, MoldPart, MoldSet, OpenFace, Pour, box_corners
 from .features import (
     MoldFeatures,
-    axis_cylinder,
     clamp_ears,
     footprint,
     key_positions,
@@ -55,21 +54,13 @@ from .lost_wax_steps import (
     _rod_radius,
     _steps,
 )
+from .support_rods import AXIS_OFFSET_TOL_MM, blind_rod, grown_rod, support_rod
 
 log = logging.getLogger(__name__)
 
 #: Actuator part roles that are poured in the lost-wax mold; other parts are placed as inserts.
 POURED_ROLES = ("soft-body", "constraint-layer", "inner-layer")
 
-
-#: Two ports count as the two ends of one straight passage within this angle/offset.
-COLINEAR_TOL = 1e-6
-AXIS_OFFSET_TOL_MM = 0.5
-
-#: Measured rod axes are rounded to 0.1 um and radii within 0.1 % of the port's taken as the
-#: port's (the section is measured on a float mesh; printers resolve ~0.1 mm).
-SNAP_DECIMALS = 4
-SNAP_REL = 1e-3
 
 #: The wax is cut this much wider than the rod (mm), well below a printer's resolution.
 WAX_ROD_GAP_MM = 0.01
@@ -83,10 +74,6 @@ SHEET_RATIO = 0.05
 #: Notches cut for loose pieces run this far into the cast (which is cavity anyway), so their
 #: end faces never coincide with the cast's.
 NOTCH_PAST_MM = 0.5
-#: A blind chamber's support rod is this fraction of its passage's radius (the wax around it is
-#: then half the radius thick) and stops this many passage diameters short of the far end.
-BLIND_ROD_RATIO = 0.5
-BLIND_ROD_COVER = 1.0
 #: A bore's pin (socket insert, core mandrel) reaches this far out of the block: a handle to
 #: pull it by (printed, so any length; 10 mm takes a grip).
 PIN_HANDLE_MM = 10.0
@@ -140,7 +127,7 @@ def make(
     for c in actuator.chambers:
         if not c.ports:
             raise _portless(actuator, c)
-        rod = _support_rod(c, to_pour, f, segments) or _blind_rod(c, to_pour, held, f, segments)
+        rod = support_rod(c, to_pour, f, segments) or blind_rod(c, to_pour, held, f, segments)
         if rod is None:
             notes.append(f"{c.name}: no straight passage at a port, the wax core has no rod")
         else:
@@ -148,7 +135,7 @@ def make(
     rod_solids = [r[0] for r in rods]
     # cut with the rod grown by a hair: the rod fills the passage exactly, and cutting with
     # coincident surfaces leaves zero-thickness bridges between the pieces of wax
-    bores = [_grown(r, WAX_ROD_GAP_MM, segments) for r in rod_solids]
+    bores = [grown_rod(r, WAX_ROD_GAP_MM, segments) for r in rod_solids]
     many = len(actuator.chambers) > 1
     waxes = []
     for c, (_, solid) in zip(actuator.chambers, chambers, strict=True):
@@ -396,56 +383,6 @@ def _pour_layers(poured):
     return layers, premade
 
 
-def _support_rod(chamber: Chamber, to_pour: np.ndarray, f: MoldFeatures, segments: int):
-    """The support rod along the chamber's straight through-passage (two opposite, colinear
-    ports), extended by ``f.seat_depth`` into the core seats at both ends. Returns ``(solid,
-    pull direction, chamber name, port names)`` or None. The rod's axis and radius are measured
-    on the chamber's section inside the first port, so the rod fills the passage exactly."""
-    rot, shift = to_pour[:3, :3], to_pour[:3, 3]
-    ports = [
-        (p, rot @ np.asarray(p.position, float) + shift, rot @ np.asarray(p.direction, float))
-        for p in chamber.ports
-    ]
-    for i, (pa, xa, da) in enumerate(ports):
-        for pb, xb, db in ports[i + 1 :]:
-            if abs(float(da @ db) + 1.0) > COLINEAR_TOL:
-                continue
-            off = (xb - xa) - ((xb - xa) @ da) * da
-            if np.linalg.norm(off) > AXIS_OFFSET_TOL_MM:
-                continue
-            solid = chamber.solid.transform(to_pour)
-            centre, radius = _passage_section(solid, xa - da * pa.diameter / 2, da)
-            # snap to the design values so the rod's surface coincides with the passage's
-            # instead of lying a rounding error inside or outside it
-            centre = np.round(centre, SNAP_DECIMALS)
-            if abs(radius - pa.diameter / 2) < SNAP_REL * pa.diameter:
-                radius = pa.diameter / 2
-            length = float(abs((xb - xa) @ da))
-            start = centre + da * f.seat_depth
-            rod = _passage_rod(solid, centre, radius, -da, length + 2 * f.seat_depth, start)
-            if rod is None:
-                rod = axis_cylinder(radius, start, -da, length + 2 * f.seat_depth, segments)
-            pull = tuple(float(v) for v in db) if pb.kind == "plug" else tuple(map(float, da))
-            return rod, pull, chamber.name, (pa.name, pb.name)
-    return None
-
-
-def _passage_rod(solid: Solid, centre, radius: float, d, length: float, start) -> Solid | None:
-    """The rod as the passage's own outline swept along unit ``d`` from ``start`` for
-    ``length``: the section of ``solid`` (the chamber) in a thin slab at ``centre``, seen along
-    ``d``. A rod rebuilt at the mold's segment count pokes out of a passage made at another
-    (0.1-0.3 mm^3 along its length). None when the slab meets more than the passage."""
-    d = np.asarray(d, float)
-    half = np.full(3, 1.5 * radius)
-    k = int(np.argmax(np.abs(d)))
-    half[k] = 1e-3
-    piece = solid & Solid.box_between(centre - half, centre + half)
-    if piece.is_empty or len(piece.components()) != 1:
-        return None
-    s0 = float(np.asarray(start, float) @ d)
-    return piece.prism_along(tuple(d), s0, s0 + length)
-
-
 def _portless(actuator: Actuator, chamber: Chamber) -> ValidationError:
     from . import processes_for  # the registry imports this module lazily
 
@@ -457,86 +394,6 @@ def _portless(actuator: Actuator, chamber: Chamber) -> ValidationError:
         value="lost-wax",
         hint=f"use --process {' or '.join(others)}" if others else None,
     )
-
-
-def _blind_rod(chamber: Chamber, to_pour: np.ndarray, held, f: MoldFeatures, segments: int):
-    """A support rod for a blind chamber (one inlet, no passage through): a thinner rod
-    (:data:`BLIND_ROD_RATIO` of the passage) from :data:`BLIND_ROD_COVER` passage diameters short
-    of the chamber's far end, out through the port and past everything held in the mold
-    (``held``: bounds of cast and inserts) into a seat ``f.seat_depth`` deep. The wax stands on
-    it in the core mold and the cast, and drains through the port once it is pulled. Same
-    return as :func:`_support_rod`, or None when the passage is not straight along an axis."""
-    rot, shift = to_pour[:3, :3], to_pour[:3, 3]
-    solid = chamber.solid.transform(to_pour)
-    verts, _ = solid.arrays()
-    corners = box_corners(*held)
-    for port in chamber.ports:
-        if port.kind == "plug":
-            continue
-        x = rot @ np.asarray(port.position, float) + shift
-        d = rot @ np.asarray(port.direction, float)  # outward
-        try:
-            centre, radius = _passage_section(solid, x - d * port.diameter / 2, d)
-        except GeometryError:
-            continue
-        centre = np.round(centre, SNAP_DECIMALS)
-        depth = float(np.max((verts - centre) @ -d))  # port to the chamber's far end
-        inner = depth - BLIND_ROD_COVER * 2 * radius
-        if inner < 2 * radius:
-            continue
-        outer = float(np.max((corners - centre) @ d)) + f.seat_depth
-        start = centre - d * inner
-        rod = axis_cylinder(BLIND_ROD_RATIO * radius, start, d, inner + outer, segments)
-        return rod, tuple(float(v) for v in d), chamber.name, (port.name,)
-    return None
-
-
-def _passage_section(solid: Solid, point: np.ndarray, d: np.ndarray):
-    """Centre (on the plane through ``point`` normal to ``d``) and circumradius of the section
-    of ``solid`` nearest ``point``."""
-    k = int(np.argmax(np.abs(d)))
-    if abs(abs(d[k]) - 1.0) > 1e-9:
-        raise GeometryError("support rods need an axis-aligned passage")
-    perm = [(k + 1) % 3, (k + 2) % 3, k]
-    mat = np.zeros((4, 4))
-    for row, col in enumerate(perm):
-        mat[row, col] = 1.0
-    mat[3, 3] = 1.0
-    local = solid.transform(mat)
-    q = point[perm]
-    polys = local.manifold.slice(float(q[2])).to_polygons()
-    if not polys:
-        raise GeometryError("the chamber has no section at its port")
-    best = min(polys, key=lambda pg: np.linalg.norm(_area_centroid(np.asarray(pg)) - q[:2]))
-    pts = np.asarray(best)
-    c2 = _area_centroid(pts)
-    radius = float(np.max(np.linalg.norm(pts - c2, axis=1)))
-    centre = np.empty(3)
-    centre[perm] = [c2[0], c2[1], q[2]]
-    return centre, radius
-
-
-def _grown(rod: Solid, by: float, segments: int) -> Solid:
-    """An axis-aligned rod with its radius grown by ``by`` (same axis and length)."""
-    b = rod.bounds
-    axis = int(np.argmax(b[1] - b[0]))
-    r = float(np.delete(b[1] - b[0], axis).max()) / 2
-    if by <= 0:
-        return rod
-    d = np.zeros(3)
-    d[axis] = 1.0
-    start = (b[0] + b[1]) / 2
-    start[axis] = b[0][axis]
-    return axis_cylinder(r + by, start, d, float(b[1][axis] - b[0][axis]), segments)
-
-
-def _area_centroid(pts: np.ndarray) -> np.ndarray:
-    """Area centroid of a simple polygon (shoelace formula)."""
-    x, y = pts[:, 0], pts[:, 1]
-    xn, yn = np.roll(x, -1), np.roll(y, -1)
-    cross = x * yn - xn * y
-    area = cross.sum() / 2
-    return np.array([((x + xn) * cross).sum(), ((y + yn) * cross).sum()]) / (6 * area)
 
 
 def _outer_mold(cast, wax, rods, embedded, actuator, layout: _Layout, f: MoldFeatures, segments):
@@ -553,7 +410,7 @@ def _outer_mold(cast, wax, rods, embedded, actuator, layout: _Layout, f: MoldFea
     flange = f.flange
     block_lo = np.array([lo[0] - flange, lo[1] - flange, lo[2] - f.wall])
     block_hi = np.array([hi[0] + flange, hi[1] + flange, c_hi[2]])
-    seats = [_grown(rod, f.clearance, segments) for rod in rod_solids]
+    seats = [grown_rod(rod, f.clearance, segments) for rod in rod_solids]
     pieces, notches = _loose_pieces(
         cast, wax, rods, seats, embedded, actuator, layout, block_lo, block_hi, f, segments
     )
