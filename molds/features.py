@@ -34,8 +34,10 @@ class MoldFeatures(Params):
     prefix = "mold"
 
     wall: float = param(3.0, "mm", lo=0.8, hi=50.0, doc="mold wall thickness")
+    #: lo: below any printer's resolution (~0.1 mm); nearer 0 mating parts share faces, which
+    #: leave non-manifold edges and faceted keys that collide (found at 0 and 0.005 mm)
     clearance: float = param(
-        0.2, "mm", lo=0.0, hi=2.0, doc="printer clearance between mating printed parts"
+        0.2, "mm", lo=0.05, hi=2.0, doc="printer clearance between mating printed parts"
     )
     key_count: int = param(4, lo=0, hi=32, kind=int, doc="conical alignment keys per split")
     key_diameter: float = param(6.0, "mm", lo=1.0, hi=50.0, doc="alignment key base diameter")

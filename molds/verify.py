@@ -45,7 +45,9 @@ WITHDRAW_LIMIT_MM3 = 0.05
 BED_LIMIT = 1.0  # largest extent / bed size
 
 #: Coverage sampling: points on the cast surface (area-uniform, fixed seed), each probed this
-#: far outside the surface (beyond the printer clearance) with a cube of PROBE_MM.
+#: far outside the surface with a cube of PROBE_MM. Not a clearance further: the cast touches
+#: its molds and inserts (the clearance is between printed parts), and a probe sent past it
+#: crosses thin inserts into cast again (the fish tail's 0.5 mm film at 0.5 mm clearance).
 COVERAGE_SAMPLES = 4000
 COVERAGE_EPS_MM = 0.05
 PROBE_MM = 0.01
@@ -227,8 +229,7 @@ def check_coverage(ms: MoldSet, parts: dict[str, Solid]) -> CheckResult:
         keep &= ~face.contains(pts)
     if not keep.any():
         return CheckResult("coverage", True, 1.0, COVERAGE_LIMIT, None, "all faces open")
-    clearance = getattr(ms.features, "clearance", 0.0)
-    probe = pts[keep] + normals[keep] * (COVERAGE_EPS_MM + clearance)
+    probe = pts[keep] + normals[keep] * COVERAGE_EPS_MM
     inside = points_inside(cover, probe)
     frac = float(inside.mean())
     ok = frac >= COVERAGE_LIMIT

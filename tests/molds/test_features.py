@@ -34,6 +34,9 @@ def test_defaults_and_validation():
     with pytest.raises(ValidationError, match="spout_throat"):
         MoldFeatures(spout_throat=12.0)
     assert MoldFeatures.from_mapping({"wall": "4mm"}).wall == 4.0
+    # at zero clearance mating printed parts share faces (non-manifold edges, colliding keys)
+    with pytest.raises(ValidationError, match=r"mold\.clearance = 0 mm: must be at least 0\.05"):
+        MoldFeatures(clearance=0.0)
 
 
 def test_keys_stay_clear_of_the_cavity():

@@ -23,6 +23,7 @@ from fabkit.errors import ValidationError
 from fabkit.meshio import merge_exact
 from fabkit.molds import processes_for
 from fabkit.molds.export import make_mold_set, package_files
+from fabkit.molds.features import MoldFeatures
 
 #: Relative spread of a perturbed parameter (the +-15 % pass of the fuzz campaign).
 SPREAD = 0.15
@@ -96,6 +97,40 @@ def test_fuzzed_design_molds_at_another_segment_count(name, process):
     ms = make_mold_set(act, process, segments=64)
     failures = {c.name: c.message for c in ms.report.checks if not c.passed}
     assert not failures, (kw, failures)
+
+
+#: Printer-dependent mold features drawn over these ranges: the clearance over its whole
+#: declared range, the wall from its minimum to 8 mm.
+FEATURE_RANGES = {"clearance": (0.05, 2.0), "wall": (0.8, 8.0)}
+
+
+def fuzzed_features(name: str, process: str, index: int) -> MoldFeatures:
+    rng = random.Random(f"fabkit-fuzz-features/{name}/{process}/{index}")
+    return MoldFeatures(**{k: rng.uniform(lo, hi) for k, (lo, hi) in FEATURE_RANGES.items()})
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "process"), PAIRS)
+def test_fuzzed_design_molds_for_another_printer(name, process):
+    """A fuzzed design molded with a drawn clearance and wall: a coarse printer's clearance
+    must not fail a check (a coverage probe sent a clearance past the cast surface once crossed
+    the fish tail's 0.5 mm film at 0.5 mm and refused four of the six designs at 0.8 mm)."""
+    kw, act = fuzzed_design(name, DESIGNS + 1, segments=SEGMENTS)
+    features = fuzzed_features(name, process, 0)
+    ms = make_mold_set(act, process, features, segments=SEGMENTS)
+    failures = {c.name: c.message for c in ms.report.checks if not c.passed}
+    assert not failures, (kw, features, failures)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("clearance", [0.8, 2.0])
+@pytest.mark.parametrize(("name", "process"), PAIRS)
+def test_default_design_molds_at_a_coarse_clearance(name, process, clearance):
+    morph = get_morphology(name)
+    act = morph.build(morph.params_class(), segments=SEGMENTS)
+    ms = make_mold_set(act, process, MoldFeatures(clearance=clearance), segments=SEGMENTS)
+    failures = {c.name: c.message for c in ms.report.checks if not c.passed}
+    assert not failures, failures
 
 
 @pytest.mark.slow
