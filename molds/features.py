@@ -59,7 +59,12 @@ class MoldFeatures(Params):
     ear_thickness: float = param(4.0, "mm", lo=1.0, hi=50.0, doc="clamp ear thickness per half")
     screw_diameter: float = param(3.4, "mm", lo=1.0, hi=20.0, doc="clamp screw hole (M3)")
     split_offset: float = param(
-        0.0, "mm", lo=-100.0, hi=100.0, doc="split plane above the core axis"
+        0.0,
+        "mm",
+        lo=-100.0,
+        hi=100.0,
+        doc="lost-wax split plane above the cast's mid-height (refused where the halves must "
+        "split through the support rods' axis or a clamped sheet)",
     )
     bed_x: float = param(250.0, "mm", lo=10.0, hi=2000.0, doc="printer bed x")
     bed_y: float = param(210.0, "mm", lo=10.0, hi=2000.0, doc="printer bed y")

@@ -426,12 +426,22 @@ def _outer_mold(cast, wax, rods, embedded, actuator, layout: _Layout, f: MoldFea
     s_corners = corners @ rot[:3, :3].T
     s_lo, s_hi = s_corners.min(axis=0), s_corners.max(axis=0)
     sheet = next((s for p, s in embedded if p.name == layout.sheet), None)
+    if f.split_offset and (sheet is not None or rod_solids):
+        through = f"the {layout.sheet} sheet's mid-plane" if sheet is not None else "its rods' axis"
+        raise ValidationError(
+            f"mold.split_offset = {f.split_offset:g} mm: this {actuator.morphology} mold splits "
+            f"through {through}; off it the halves would lock on the "
+            f"{'sheet' if sheet is not None else 'rod seats'} (an undercut)",
+            parameter="mold.split_offset",
+            value=f.split_offset,
+            hint="leave mold.split_offset at 0 for this design",
+        )
     if sheet is not None:
         b = sheet.transform(rot).bounds
         z_split = float((b[0][2] + b[1][2]) / 2)
     elif rod_solids:
         b = rod_solids[0].bounds
-        z_split = float((b[0][2] + b[1][2]) / 2) + f.split_offset
+        z_split = float((b[0][2] + b[1][2]) / 2)
     else:
         z_split = float((lo[2] + hi[2]) / 2) + f.split_offset
     if not s_lo[2] + f.wall <= z_split <= s_hi[2] - f.key_height - f.clearance - 0.5:

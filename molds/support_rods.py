@@ -58,7 +58,8 @@ def support_rod(chamber: Chamber, to_pour: np.ndarray, f: MoldFeatures, segments
             if abs(radius - pa.diameter / 2) < SNAP_REL * pa.diameter:
                 radius = pa.diameter / 2
             length = float(abs((xb - xa) @ da))
-            start = centre + da * f.seat_depth
+            # from f.seat_depth beyond port a (the section was taken half a diameter inside it)
+            start = centre + da * (float((xa - centre) @ da) + f.seat_depth)
             rod = passage_rod(solid, centre, radius, -da, length + 2 * f.seat_depth, start)
             if rod is None:
                 rod = axis_cylinder(radius, start, -da, length + 2 * f.seat_depth, segments)

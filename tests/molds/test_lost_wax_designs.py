@@ -224,6 +224,40 @@ def test_support_rods_are_the_passages_own_outline_at_any_segment_count(name):
     assert ms.report.passed
 
 
+@pytest.mark.parametrize("name", ["pleated", "fish_tail", "finger"])
+@pytest.mark.parametrize("seat_depth", [0.5, 5.0])
+def test_support_rods_reach_the_seat_depth_beyond_both_ports(name, seat_depth):
+    """A through-passage's rod runs ``mold.seat_depth`` past each of its two ports into the
+    seats. It once ran half a passage diameter short at the inlet (and as much long at the far
+    end), so below a seat depth of that half diameter its end lay inside the passage and the
+    printed core model was not a closed manifold."""
+    from fabkit.molds.features import MoldFeatures
+
+    act = _build(name)
+    ms = make_mold_set(act, "lost-wax", MoldFeatures(seat_depth=seat_depth))
+    assert ms.report.passed, [c.message for c in ms.report.failures]
+    to_act = np.linalg.inv(ms.cast_placement)
+    for c in act.chambers:
+        rod = ms.part(f"support-rod-{c.side}" if len(act.chambers) > 1 else "support-rod")
+        verts, _ = rod.assembled.transform(to_act).arrays()
+        for port in c.ports:
+            d = np.asarray(port.direction, float)
+            reach = float(np.max((verts - np.asarray(port.position, float)) @ d))
+            assert reach == pytest.approx(seat_depth, abs=1e-6), (c.name, port.name)
+
+
+@pytest.mark.parametrize(("name", "through"), [("pleated", "rods' axis"), ("fish_tail", "sheet")])
+def test_lost_wax_refuses_a_split_off_the_rods_or_the_sheet(name, through):
+    """Off the rods' axis the rod seats are undercuts in both halves (withdrawal collided by
+    0.08-640 mm^3 at 1-3 mm); the fish tail's halves clamp the sheet on its mid-plane."""
+    from fabkit.errors import ValidationError
+    from fabkit.molds.features import MoldFeatures
+
+    with pytest.raises(ValidationError, match=through) as err:
+        make_mold_set(_build(name), "lost-wax", MoldFeatures(split_offset=1.0))
+    assert err.value.parameter == "mold.split_offset" and err.value.value == 1.0
+
+
 def test_lost_wax_refuses_a_chamber_without_a_port():
     """The ribbed segment's channels are pierced after casting (Process 3.1 step 9): a wax core
     there could be neither held nor melted out."""
