@@ -444,13 +444,18 @@ def _outer_mold(cast, wax, rods, embedded, actuator, layout: _Layout, f: MoldFea
         z_split = float((b[0][2] + b[1][2]) / 2)
     else:
         z_split = float((lo[2] + hi[2]) / 2) + f.split_offset
-    if not s_lo[2] + f.wall <= z_split <= s_hi[2] - f.key_height - f.clearance - 0.5:
+    key_room = f.key_height + f.clearance + 0.5 if f.key_count else 0.0
+    if not s_lo[2] + f.wall <= z_split <= s_hi[2] - key_room:
+        # the offset when one is set, else the keys (the split itself is fixed by the design)
+        name, value = (
+            ("split_offset", f.split_offset) if f.split_offset else ("key_height", f.key_height)
+        )
         raise ValidationError(
-            f"mold.split_offset = {f.split_offset:g}: the split plane at z = {z_split:.2f} mm "
-            f"leaves no room for the {f.key_height:g} mm keys in the "
+            f"mold.{name} = {value:g} mm: the split plane at z = {z_split:.2f} mm leaves no "
+            f"room for the {f.key_height:g} mm keys (and a {f.wall:g} mm wall below) in the "
             f"{s_hi[2] - s_lo[2]:.1f} mm tall mold",
-            parameter="mold.split_offset",
-            value=f.split_offset,
+            parameter=f"mold.{name}",
+            value=value,
         )
     below, above = split_at(material, z_split)
     held = [cast, *rod_solids, *(s for _, s in embedded), *(s for _, s, _, _ in pieces)]

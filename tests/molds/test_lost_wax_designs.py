@@ -258,6 +258,19 @@ def test_lost_wax_refuses_a_split_off_the_rods_or_the_sheet(name, through):
     assert err.value.parameter == "mold.split_offset" and err.value.value == 1.0
 
 
+def test_keys_too_tall_for_the_top_half_are_named():
+    """The pleated mold's top half above its split is 6.5 mm: 10 mm keys do not fit, and the
+    error names the keys (the split is fixed by the rods); without keys they need no room."""
+    from fabkit.errors import ValidationError
+    from fabkit.molds.features import MoldFeatures
+
+    with pytest.raises(ValidationError, match="no room for the 10 mm keys") as err:
+        make_mold_set(_build("pleated"), "lost-wax", MoldFeatures(key_height=10.0))
+    assert err.value.parameter == "mold.key_height"
+    keyless = MoldFeatures(key_height=10.0, key_count=0)
+    assert make_mold_set(_build("pleated"), "lost-wax", keyless).report.passed
+
+
 def test_lost_wax_refuses_a_chamber_without_a_port():
     """The ribbed segment's channels are pierced after casting (Process 3.1 step 9): a wax core
     there could be neither held nor melted out."""
