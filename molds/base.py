@@ -210,8 +210,10 @@ class MoldSet:
 
     ``cast`` is the designed cast part (the union of the actuator parts poured in this process)
     and ``chambers`` the designed cavities, both in the assembled frame of the cast stage;
-    ``cast_placement`` maps the actuator frame to that frame. ``report`` is filled by
-    :func:`fabkit.molds.verify.verify` (``with_report``).
+    ``cast_placement`` maps the actuator frame to that frame. ``core_spaces`` are the spaces
+    outside the chambers that a core holds open for a part put in after casting (the fish
+    tail's priming plugs: their bores are wax); the cores must fill chambers and these.
+    ``report`` is filled by :func:`fabkit.molds.verify.verify` (``with_report``).
     """
 
     design: str
@@ -227,6 +229,7 @@ class MoldSet:
     features: Any = None
     report: Any = None
     notes: tuple[str, ...] = field(default=())
+    core_spaces: tuple[tuple[str, Solid], ...] = ()
 
     def part(self, name: str) -> MoldPart:
         for p in self.parts:

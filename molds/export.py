@@ -116,6 +116,11 @@ def package_files(ms: MoldSet) -> tuple[dict[str, bytes], dict[str, Any]]:
                 "sha256": sha256_hex(files[fname]),
             }
         )
+    core_spaces = []
+    for name, solid in ms.core_spaces:
+        fname = f"core_spaces/{name}.stl"
+        files[fname] = export_bytes(solid.transform(back).for_stl().to_trimesh(), "stl")
+        core_spaces.append({"name": name, "file": fname, "sha256": sha256_hex(files[fname])})
     features = ms.features.to_dict() if isinstance(ms.features, MoldFeatures) else {}
     report = ms.report.to_dict()
     manifest = {
@@ -132,6 +137,7 @@ def package_files(ms: MoldSet) -> tuple[dict[str, bytes], dict[str, Any]]:
             "sha256": sha256_hex(files["cast.stl"]),
         },
         "chambers": chambers,
+        "core_spaces": core_spaces,
         "open_faces": [f.to_dict() for f in ms.open_faces],
         "pours": [p.to_dict() for p in sorted(ms.pours, key=lambda q: q.order)],
         "steps": [s.to_dict() for s in ms.steps],
@@ -219,6 +225,9 @@ def load_mold_set(directory: str | Path) -> tuple[MoldSet, list[dict[str, Any]]]
     place = np.asarray(manifest["cast"]["placement"], float)
     cast = load(manifest["cast"]).transform(place)
     chambers = tuple((c["name"], load(c).transform(place)) for c in manifest.get("chambers", []))
+    core_spaces = tuple(
+        (c["name"], load(c).transform(place)) for c in manifest.get("core_spaces", [])
+    )
     faces = tuple(
         OpenFace(f["name"], f["kind"], tuple(f["lo"]), tuple(f["hi"]))
         for f in manifest.get("open_faces", [])
@@ -233,6 +242,7 @@ def load_mold_set(directory: str | Path) -> tuple[MoldSet, list[dict[str, Any]]]
         cast=cast,
         cast_placement=place,
         chambers=chambers,
+        core_spaces=core_spaces,
         pours=(),
         open_faces=faces,
         features=features,

@@ -137,10 +137,11 @@ def make(
     # coincident surfaces leaves zero-thickness bridges between the pieces of wax
     bores = [grown_rod(r, WAX_ROD_GAP_MM, segments) for r in rod_solids]
     many = len(actuator.chambers) > 1
-    waxes = []
+    waxes, core_spaces = [], []
     for c, (_, solid) in zip(actuator.chambers, chambers, strict=True):
-        mine = [place(p.solid) for p in plugs if _plug_of(c, p, to_pour)]
-        core = Solid.union_all([solid, *mine]).cut_all(bores).without_slivers()
+        mine = [(p.name, place(p.solid)) for p in plugs if _plug_of(c, p, to_pour)]
+        core_spaces += mine
+        core = Solid.union_all([solid, *(s for _, s in mine)]).cut_all(bores).without_slivers()
         waxes.append((f"wax-core-{c.side}" if many else "wax-core", c, core, bool(mine)))
     wax = Solid.union_all(w for _, _, w, _ in waxes)
     if plugs:
@@ -258,6 +259,7 @@ def make(
         cast=cast,
         cast_placement=to_pour,
         chambers=chambers,
+        core_spaces=tuple(core_spaces),
         pours=tuple(pours),
         open_faces=tuple(open_faces),
         steps=tuple(steps),

@@ -244,27 +244,29 @@ def check_coverage(ms: MoldSet, parts: dict[str, Solid]) -> CheckResult:
 
 
 def check_cores(ms: MoldSet, parts: dict[str, Solid]) -> CheckResult:
-    chambers = Solid.union_all(s for _, s in ms.chambers)
-    if chambers.is_empty:
+    # the cores hold the chambers and the spaces kept for parts put in after casting
+    spaces = Solid.union_all(s for _, s in (*ms.chambers, *ms.core_spaces))
+    if spaces.is_empty:
         return CheckResult("cores-match-chambers", True, 0.0, CORE_LIMIT, None, "no chambers")
     stage = ms.stage_parts(CAST_STAGE)
     cores = [p for p in stage if p.role == "core"]
     cores += [
         p
         for p in stage
-        if p.role == "insert" and (parts[p.name] & chambers).volume > OVERLAP_LIMIT * p.volume_mm3
+        if p.role == "insert" and (parts[p.name] & spaces).volume > OVERLAP_LIMIT * p.volume_mm3
     ]
     # core material beyond the cast's bounds sits in the core seats and is not compared
     lo, hi = ms.cast.bounds
     filled = Solid.union_all(parts[p.name] for p in cores) & Solid.box_between(lo, hi)
     # vol(A ^ B) = 2 vol(A | B) - vol(A) - vol(B) (a union is cheap on coincident faces)
-    diff = 2 * (filled + chambers).volume - filled.volume - chambers.volume
-    frac = max(diff, 0.0) / chambers.volume
+    diff = 2 * (filled + spaces).volume - filled.volume - spaces.volume
+    frac = max(diff, 0.0) / spaces.volume
     ok = frac <= CORE_LIMIT
     names = ", ".join(p.name for p in cores) or "no core"
+    held = " and the bores of " + ", ".join(n for n, _ in ms.core_spaces) if ms.core_spaces else ""
     msg = (
-        f"{names}: {filled.volume:.1f} mm^3 in the design's envelope vs chambers "
-        f"{chambers.volume:.1f} mm^3; mismatch {100 * frac:.2f} % (limit {100 * CORE_LIMIT:g} %)"
+        f"{names}: {filled.volume:.1f} mm^3 in the design's envelope vs chambers{held} "
+        f"{spaces.volume:.1f} mm^3; mismatch {100 * frac:.2f} % (limit {100 * CORE_LIMIT:g} %)"
     )
     return CheckResult(
         "cores-match-chambers", ok, frac, CORE_LIMIT, None if ok else (names or None), msg

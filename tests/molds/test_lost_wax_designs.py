@@ -351,6 +351,24 @@ def test_cli_export_and_check_round_trip(tmp_path, name):
     assert result.exit_code == 0, result.output
     report = json.loads(result.output)
     assert report["passed"] and set(report["checks"]) == set(CHECK_NAMES)
+    # the re-read check sees what the export saw, the plug bores the wax holds included
+    assert report["checks"]["cores-match-chambers"]["value"] == pytest.approx(
+        manifest["checks"]["cores-match-chambers"]["value"], abs=1e-6
+    )
+
+
+@pytest.mark.parametrize("channel_thickness", [0.5, 5.0])
+def test_fish_tail_wax_holds_the_plug_bores(channel_thickness):
+    """The priming plugs go in after casting, so the wax fills their bores as well as the
+    chambers (thesis 4.5). The cores check compares the wax with both: it counted the bores'
+    564 mm^3 as a mismatch (0.53 % at the default, 3.3 % and a failure with 0.5 mm hollow
+    sections)."""
+    m = get_morphology("fish_tail")
+    act = m.build(m.params_class(channel_thickness=channel_thickness), segments=32)
+    ms = make_mold_set(act, "lost-wax", segments=32)
+    assert [name for name, _ in ms.core_spaces] == ["plug-agonist", "plug-antagonist"]
+    assert ms.report.check("cores-match-chambers").value < 1e-3
+    assert ms.report.passed, [c.message for c in ms.report.failures]
 
 
 # Pleated designs off round numbers. Fuzz runs (random pleat counts, lengths and channel
