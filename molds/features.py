@@ -156,26 +156,38 @@ def key_positions(
 
 
 def key_solids(
-    positions: Sequence[tuple[float, float]], z: float, f: MoldFeatures, segments: int = 32
+    positions: Sequence[tuple[float, float]],
+    z: float,
+    f: MoldFeatures,
+    segments: int = 32,
+    *,
+    down: bool = False,
 ) -> tuple[Solid, Solid]:
     """Conical keys standing on the plane ``z`` (added to the lower part) and their sockets
-    (the keys grown by the clearance, cut from the upper part)."""
+    (the keys grown by the clearance, cut from the upper part). ``down``: the mirror image,
+    keys hanging from the upper part into sockets in the lower one (for a thin upper part)."""
     r0, h = f.key_diameter / 2, f.key_height
     r1 = r0 * f.key_tip_ratio
     c = f.clearance
     keys, sockets = [], []
     for x, y in positions:
-        # the base reaches EMBED_MM below the plane so the key fuses with its part
-        keys.append(
-            Solid.cylinder(
+        # the base reaches EMBED_MM into the key's own part so the key fuses with it
+        if down:
+            key = Solid.cylinder(
+                r1, h + EMBED_MM, base=(x, y, z - h), radius_top=r0, segments=segments
+            )
+            socket = Solid.cylinder(
+                r1 + c, h + c, base=(x, y, z - h - c + 1e-3), radius_top=r0 + c, segments=segments
+            )
+        else:
+            key = Solid.cylinder(
                 r0, h + EMBED_MM, base=(x, y, z - EMBED_MM), radius_top=r1, segments=segments
             )
-        )
-        sockets.append(
-            Solid.cylinder(
+            socket = Solid.cylinder(
                 r0 + c, h + c, base=(x, y, z - 1e-3), radius_top=r1 + c, segments=segments
             )
-        )
+        keys.append(key)
+        sockets.append(socket)
     return Solid.union_all(keys), Solid.union_all(sockets)
 
 

@@ -446,8 +446,11 @@ def _outer_mold(cast, wax, rods, embedded, actuator, layout: _Layout, f: MoldFea
         z_split = float((b[0][2] + b[1][2]) / 2)
     else:
         z_split = float((lo[2] + hi[2]) / 2) + f.split_offset
+    # the keys stand on the bottom half into the top one, or hang from a top half too thin for
+    # their sockets into the bottom one
     key_room = f.key_height + f.clearance + 0.5 if f.key_count else 0.0
-    if not s_lo[2] + f.wall <= z_split <= s_hi[2] - key_room:
+    keys_down = s_hi[2] - z_split < key_room <= z_split - s_lo[2]
+    if not (s_lo[2] + f.wall <= z_split and (keys_down or z_split <= s_hi[2] - key_room)):
         # the offset when one is set, else the keys (the split itself is fixed by the design)
         name, value = (
             ("split_offset", f.split_offset) if f.split_offset else ("key_height", f.key_height)
@@ -462,10 +465,14 @@ def _outer_mold(cast, wax, rods, embedded, actuator, layout: _Layout, f: MoldFea
     below, above = split_at(material, z_split)
     held = [cast, *rod_solids, *(s for _, s in embedded), *(s for _, s, _, _ in pieces)]
     positions = key_positions(footprint(h.transform(rot) for h in held), s_lo[:2], s_hi[:2], f)
-    keys, sockets = key_solids(positions, z_split, f)
+    keys, sockets = key_solids(positions, z_split, f, down=keys_down)
     ears_lo, ears_hi = clamp_ears(s_lo, s_hi, z_split, f)
-    bottom = Solid.union_all([below, keys, ears_lo]).transform(back)
-    top = (above + ears_hi).cut_all([sockets]).transform(back)
+    if keys_down:
+        bottom = (below + ears_lo).cut_all([sockets]).transform(back)
+        top = Solid.union_all([above, keys, ears_hi]).transform(back)
+    else:
+        bottom = Solid.union_all([below, keys, ears_lo]).transform(back)
+        top = (above + ears_hi).cut_all([sockets]).transform(back)
     up = tuple(float(v) for v in back[:3, 2])
     down = tuple(-v for v in up)
     if sheet is None:

@@ -57,6 +57,19 @@ def test_keys_stay_clear_of_the_cavity():
     assert (above - sockets).volume == pytest.approx(0.0, abs=1e-6)  # sockets hold the keys
 
 
+def test_hanging_keys_mirror_standing_ones():
+    f = MoldFeatures()
+    pos = [(0.0, 0.0), (20.0, 5.0)]
+    up_keys, up_sockets = key_solids(pos, 2.0, f)
+    keys, sockets = key_solids(pos, 2.0, f, down=True)
+    assert keys.volume == pytest.approx(up_keys.volume, rel=1e-9)
+    assert sockets.volume == pytest.approx(up_sockets.volume, rel=1e-9)
+    below = split_at(keys, 2.0)[0]  # the part of the keys in the lower half
+    assert below.bounds[0][2] == pytest.approx(2.0 - f.key_height)
+    assert (below - sockets).volume == pytest.approx(0.0, abs=1e-6)  # sockets hold the keys
+    assert (sockets - split_at(sockets, 2.0 + 1e-3 + 1e-9)[0]).volume < 1e-6  # none above
+
+
 def test_no_room_means_no_keys():
     f = MoldFeatures()
     cavity = Solid.box_between((0, 0, 0), (60, 20, 10))

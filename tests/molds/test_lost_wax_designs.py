@@ -258,17 +258,25 @@ def test_lost_wax_refuses_a_split_off_the_rods_or_the_sheet(name, through):
     assert err.value.parameter == "mold.split_offset" and err.value.value == 1.0
 
 
-def test_keys_too_tall_for_the_top_half_are_named():
-    """The pleated mold's top half above its split is 6.5 mm: 10 mm keys do not fit, and the
-    error names the keys (the split is fixed by the rods); without keys they need no room."""
+def test_keys_hang_from_a_top_half_too_thin_for_their_sockets():
+    """The pleated mold's top half above its split is 6.5 mm: 10 mm keys cannot stand in it,
+    so they hang from it into sockets in the bottom half (a thinner pleated design refused the
+    default 4 mm keys before). Keys that fit neither half are refused, naming the keys."""
     from fabkit.errors import ValidationError
     from fabkit.molds.features import MoldFeatures
 
-    with pytest.raises(ValidationError, match="no room for the 10 mm keys") as err:
-        make_mold_set(_build("pleated"), "lost-wax", MoldFeatures(key_height=10.0))
+    act = _build("pleated")
+    keyless = make_mold_set(act, "lost-wax", MoldFeatures(key_height=30.0, key_count=0))
+    assert keyless.report.passed
+    split = keyless.part("outer-mold-top").assembled.bounds[0][2]
+    ms = make_mold_set(act, "lost-wax", MoldFeatures(key_height=10.0))
+    assert ms.report.passed, [c.message for c in ms.report.failures]
+    top = ms.part("outer-mold-top").assembled
+    assert top.bounds[0][2] == pytest.approx(split - 10.0, abs=1e-6)  # the keys' tips
+    assert len(top.components()) == 1  # fused to their half
+    with pytest.raises(ValidationError, match="no room for the 30 mm keys") as err:
+        make_mold_set(act, "lost-wax", MoldFeatures(key_height=30.0))
     assert err.value.parameter == "mold.key_height"
-    keyless = MoldFeatures(key_height=10.0, key_count=0)
-    assert make_mold_set(_build("pleated"), "lost-wax", keyless).report.passed
 
 
 def test_lost_wax_refuses_a_chamber_without_a_port():
