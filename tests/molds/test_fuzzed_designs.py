@@ -3,14 +3,16 @@ set that passes all its checks, by every process that can make them, and every e
 reloads as a closed, consistently oriented mesh.
 
 Each design scales about 40 % of its morphology's float parameters by a factor in
-[1 - SPREAD, 1 + SPREAD] (the draw is seeded by name, so a failure names a design that can be
-rebuilt); draws the parameter validation refuses are redrawn. These runs found seven geometry
+[1 - SPREAD, 1 + SPREAD], one per pair by up to x WIDE either way (the draw is seeded by name,
+so a failure names a design that can be rebuilt); draws the parameter validation refuses are
+redrawn. Molds are also made with a drawn printer clearance and wall. These runs found seven geometry
 defects (docs/architecture.md, Conventions); each also has its own reduced regression test.
 """
 
 from __future__ import annotations
 
 import io
+import math
 import os
 import random
 from functools import partial
@@ -34,6 +36,10 @@ SHARE = 0.4
 DESIGNS = int(os.environ.get("FABKIT_FUZZ_DESIGNS", "3"))
 SEGMENTS = 32
 MAX_DRAWS = 100
+#: The wide pass: factors up to x1.65 either way (session scans of 270 such designs found one
+#: refused mold, since fixed: keys that did not fit a slim pleated design's top half).
+WIDE = 1.65
+WIDE_DRAWS = 1000
 
 #: Lost wax needs a port on every chamber (the ribbed channels are pierced after casting) and
 #: the hand is a printed palm with no chamber (its fingers are finger designs): both are refused
@@ -46,19 +52,22 @@ PAIRS = [
 ]
 
 
-def fuzzed_design(name: str, index: int, segments: int | None = None):
+def fuzzed_design(name: str, index: int, segments: int | None = None, *, wide: bool = False):
     """The ``index``-th valid perturbed design of morphology ``name``: (params dict, actuator),
-    built at ``segments`` (default: the generator's)."""
+    built at ``segments`` (default: the generator's). ``wide``: factors log-uniform in
+    [1 / WIDE, WIDE] instead (most such draws break a rule and are redrawn)."""
     morph = get_morphology(name)
     build = morph.build if segments is None else partial(morph.build, segments=segments)
     defaults = {k: v for k, v in morph.params_class().to_dict().items() if isinstance(v, float)}
-    rng = random.Random(f"fabkit-fuzz/{name}/{index}")
-    for _ in range(MAX_DRAWS):
-        kw = {
-            k: v * rng.uniform(1.0 - SPREAD, 1.0 + SPREAD)
-            for k, v in defaults.items()
-            if rng.random() < SHARE
-        }
+    rng = random.Random(f"fabkit-fuzz/{name}/{index}" + ("/wide" if wide else ""))
+
+    def factor() -> float:
+        if wide:
+            return math.exp(rng.uniform(-math.log(WIDE), math.log(WIDE)))
+        return rng.uniform(1.0 - SPREAD, 1.0 + SPREAD)
+
+    for _ in range(WIDE_DRAWS if wide else MAX_DRAWS):
+        kw = {k: v * factor() for k, v in defaults.items() if rng.random() < SHARE}
         try:
             return kw, build(morph.params_class(**kw))
         except ValidationError:
@@ -95,6 +104,16 @@ def test_fuzzed_design_molds_at_another_segment_count(name, process):
     kw, act = fuzzed_design(name, DESIGNS, segments=32)
     assert act.check() == [], kw
     ms = make_mold_set(act, process, segments=64)
+    failures = {c.name: c.message for c in ms.report.checks if not c.passed}
+    assert not failures, (kw, failures)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("name", "process"), PAIRS)
+def test_widely_fuzzed_design_molds_pass_every_check(name, process):
+    kw, act = fuzzed_design(name, 0, segments=SEGMENTS, wide=True)
+    assert act.check() == [], kw
+    ms = make_mold_set(act, process, segments=SEGMENTS)
     failures = {c.name: c.message for c in ms.report.checks if not c.passed}
     assert not failures, (kw, failures)
 
