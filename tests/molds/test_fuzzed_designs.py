@@ -5,8 +5,9 @@ reloads as a closed, consistently oriented mesh.
 Each design scales about 40 % of its morphology's float parameters by a factor in
 [1 - SPREAD, 1 + SPREAD], one per pair by up to x WIDE either way (the draw is seeded by name,
 so a failure names a design that can be rebuilt); draws the parameter validation refuses are
-redrawn. Molds are also made with a drawn printer clearance and wall. These runs found seven geometry
-defects (docs/architecture.md, Conventions); each also has its own reduced regression test.
+redrawn. Molds are also made with a drawn printer clearance and wall. These runs found seven
+geometry defects (docs/architecture.md, Conventions); each also has its own reduced regression
+test.
 """
 
 from __future__ import annotations
