@@ -69,8 +69,9 @@ def simulate_arm(
                 parameter=name,
                 value=value,
             )
-    if not (duration_s > 0 and dt > 0 and omega > 0):
-        raise ValidationError("omega, duration and dt must be positive", parameter="duration")
+    for name, value in (("omega", omega), ("duration_s", duration_s), ("dt", dt)):
+        if not value > 0:
+            raise ValidationError(f"{name} = {value:g}: must be > 0", parameter=name, value=value)
     start = time.perf_counter()
     sim, model = _plant(plant)
     n = model.n

@@ -7,6 +7,7 @@ parameter declares.
 
 from __future__ import annotations
 
+import math
 import re
 
 from fabkit.errors import ValidationError
@@ -69,14 +70,26 @@ def convert(value: float, from_unit: str, to_unit: str) -> float:
     return value * fa / fb
 
 
-def parse_quantity(text: str | float | int, unit: str, *, parameter: str = "value") -> float:
+def parse_quantity(
+    text: str | float | int, unit: str, *, parameter: str = "value", positive: bool = False
+) -> float:
     """Parse ``text`` into a float in ``unit``; a bare number is taken to be in ``unit`` already.
+    ``positive``: refuse anything but a finite value > 0, naming ``parameter`` and ``text``.
 
     >>> parse_quantity("60kPa", "pa")
     60000.0
     >>> parse_quantity("2.8mm", "mm")
     2.8
     """
+    value = _parse_quantity(text, unit, parameter=parameter)
+    if positive and not (math.isfinite(value) and value > 0):
+        raise ValidationError(
+            f"{parameter} = {text!r}: must be > 0", parameter=parameter, value=text
+        )
+    return value
+
+
+def _parse_quantity(text: str | float | int, unit: str, *, parameter: str) -> float:
     if isinstance(text, bool):
         raise ValidationError(f"{parameter} = {text!r}: expected a number", parameter=parameter)
     if isinstance(text, int | float):

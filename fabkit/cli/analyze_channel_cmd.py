@@ -63,9 +63,9 @@ def channel(
 
     result = analyze_channel(
         material,
-        parse_quantity(diameter, "m", parameter="diameter"),
-        parse_quantity(wall, "m", parameter="wall"),
-        parse_quantity(p_max, "pa", parameter="p-max"),
+        parse_quantity(diameter, "m", parameter="--diameter", positive=True),
+        parse_quantity(wall, "m", parameter="--wall", positive=True),
+        parse_quantity(p_max, "pa", parameter="--p-max", positive=True),
         steps=steps,
         model=model,
         mode=mode,

@@ -5,10 +5,16 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import logging
+import os
+import sys
 
 import click
 
 from fabkit import __version__
+
+#: Exit status of a command whose stdout reader closed the pipe (128 + SIGPIPE, as the shell
+#: reports a tool killed by it).
+SIGPIPE_EXIT = 141
 
 # command name -> "module:attribute" of a click command or group
 _COMMANDS: dict[str, str] = {
@@ -76,6 +82,11 @@ class FabkitGroup(click.Group):
             if exc.hint:
                 click.echo(f"hint: {exc.hint}", err=True)
             ctx.exit(2)
+        except BrokenPipeError:
+            # the reader went away (``fabkit ... | head``): stop quietly, as a unix tool killed
+            # by SIGPIPE does, with nothing more written to the closed pipe at exit
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            ctx.exit(SIGPIPE_EXIT)
         except OSError as exc:
             if (ctx.obj or {}).get("debug"):
                 raise

@@ -39,9 +39,9 @@ def arm(plant, controller, trajectory, omega, duration, dt, as_json) -> None:
         plant,
         controller,
         trajectory,
-        omega=parse_quantity(omega, "", parameter="--omega"),
-        duration_s=parse_quantity(duration, "s", parameter="--duration"),
-        dt=parse_quantity(dt, "s", parameter="--dt"),
+        omega=parse_quantity(omega, "", parameter="--omega", positive=True),
+        duration_s=parse_quantity(duration, "s", parameter="--duration", positive=True),
+        dt=parse_quantity(dt, "s", parameter="--dt", positive=True),
     )
     if as_json:
         emit_json(result)

@@ -274,4 +274,5 @@ def test_cli_text_and_plot(tmp_path):
 def test_cli_bad_value_is_one_line():
     result = CliRunner().invoke(cli, [*ARGS[:3], "-2.8mm", *ARGS[4:]])
     assert result.exit_code == 2
-    assert "diameter" in result.output
+    # the option and the text the user gave, not the library's SI name and value
+    assert "error: --diameter = '-2.8mm': must be > 0" in result.output

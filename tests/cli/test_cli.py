@@ -63,6 +63,23 @@ def test_an_error_under_json_is_a_json_object_on_stdout(runner):
     assert plain.exit_code == 2 and plain.stdout == ""
 
 
+def test_a_closed_pipe_stops_the_command_quietly():
+    """``fabkit ... | head``: the reader goes away before the output is written. The command
+    stops with the shell's SIGPIPE status and no error line (it printed
+    ``error: [Errno 32] Broken pipe``)."""
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "fabkit.cli.main", "actuator", "show", "ribbed", "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    proc.stdout.close()  # nobody reads: the first write meets a closed pipe
+    stderr = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 141 and stderr == ""
+
+
 def test_show_with_set_units(runner):
     result = runner.invoke(cli, ["actuator", "show", "pleated", "--set", "length=12cm", "--json"])
     assert result.exit_code == 0, result.output

@@ -31,6 +31,16 @@ def test_parse_quantity_rejects(text):
         parse_quantity(text, "mm", parameter="length_mm")
 
 
+@pytest.mark.parametrize("text", ["0mm", "-2.8mm", "-1", "0"])
+def test_parse_quantity_positive_names_the_parameter_and_the_text(text):
+    with pytest.raises(ValidationError, match=rf"--wall = '{text}': must be > 0") as err:
+        parse_quantity(text, "m", parameter="--wall", positive=True)
+    assert (err.value.parameter, err.value.value) == ("--wall", text)
+    assert parse_quantity("2.8mm", "m", parameter="--wall", positive=True) == pytest.approx(2.8e-3)
+    with pytest.raises(ValidationError, match="must be > 0"):
+        parse_quantity(float("inf"), "m", parameter="--wall", positive=True)
+
+
 @given(st.floats(min_value=-1e6, max_value=1e6, allow_nan=False))
 def test_round_trips(x):
     assert m_to_mm(mm_to_m(x)) == pytest.approx(x)
