@@ -14,6 +14,7 @@ Inflation bends the tip toward -z (toward the constraint layer) for the agonist 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from itertools import pairwise
@@ -115,11 +116,14 @@ class PleatedParams(Params):
             yield self.fail("channel_floor", f"must be at least min_wall = {w:g} mm")
         top = self.channel_floor + self.channel_width + w
         if top > self.side_height + 1e-9:
+            fits = self.constraint_thickness + self.sides * top
             yield self.fail(
                 "channel_width",
                 f"the channel top with a {w:g} mm skin reaches {top:.2f} mm above the "
                 f"constraint layer; the {self.variant} body is {self.side_height:.2f} mm tall "
                 f"per side (thickness {self.thickness:g} mm)",
+                hint=f"a thickness of at least {fits:.2f} mm fits it (--set thickness="
+                f"{math.ceil(fits * 10) / 10:g}mm), or a narrower channel_width",
             )
         roof = self.channel_floor + CENTRE_LIFT_MM + self.centre_channel_diameter + w
         if roof > self.web_thickness + 1e-9:

@@ -68,13 +68,15 @@ class Params:
         """Cross-field rules; yield a :class:`ValidationError` for each broken one."""
         return iter(())
 
-    def fail(self, name: str, rule: str) -> ValidationError:
-        """A ValidationError whose message names the parameter, its value and the rule."""
+    def fail(self, name: str, rule: str, hint: str | None = None) -> ValidationError:
+        """A ValidationError whose message names the parameter, its value and the rule (and
+        ``hint``, what would satisfy it)."""
         value = getattr(self, name)
         return ValidationError(
             f"{self.prefix}.{name} = {_fmt(value)}: {rule}",
             parameter=f"{self.prefix}.{name}",
             value=value,
+            hint=hint,
         )
 
     def _check_field(self, name: str, spec: ParamSpec, value: Any) -> Any:

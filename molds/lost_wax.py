@@ -442,6 +442,18 @@ def _outer_mold(cast, wax, rods, embedded, actuator, layout: _Layout, f: MoldFea
         b = sheet.transform(rot).bounds
         z_split = float((b[0][2] + b[1][2]) / 2)
     elif rod_solids:
+        levels = sorted({round(float(sum(r.transform(rot).bounds)[2]) / 2, 6) for r in rod_solids})
+        if levels[-1] - levels[0] > 1e-6:
+            # a rod wholly in one half is closed in by its seats there and locks that half
+            raise ValidationError(
+                f"process = 'lost-wax': the {actuator.morphology} design's support rods lie at "
+                f"{' and '.join(f'{z:g}' for z in levels)} mm across the split; a two-part "
+                "mold split through one of them would lock on the other",
+                parameter="process",
+                value="lost-wax",
+                hint="no fabkit process molds this design yet; its parts and chambers export "
+                f"for a mold of your own: fabkit actuator export {actuator.morphology}",
+            )
         b = rod_solids[0].bounds
         z_split = float((b[0][2] + b[1][2]) / 2)
     else:

@@ -115,10 +115,23 @@ def test_registry_tolerates_missing_modules(pleated):
     assert set(REGISTRY) == {"lamination", "retractable-pin", "lost-wax"}
 
 
-def test_bidirectional_pleated_runs_and_reports(pleated):
-    """A two-sided design has no top for a second pour: the constraint layer becomes an insert."""
+def test_a_layer_between_others_is_made_beforehand():
+    """A two-sided design has no top for a second pour: its constraint layer, between the two
+    soft sides, is made beforehand and placed as an insert. (The bidirectional pleated mold
+    itself is refused: test_lost_wax_designs.py, rods on two levels.)"""
+    from fabkit.molds.lost_wax import _layout, _pour_layers
+
+    def pour_plan(act):
+        to_pour = _layout(act).to_pour
+        return _pour_layers([(p, p.solid.transform(to_pour)) for p in act.parts])
+
     m = get_morphology("pleated")
-    act = m.build(m.params_class(variant="bidirectional", thickness=45.0))
-    ms = get_process("lost-wax").make(act)
-    assert {p.name for p in ms.parts if p.role == "insert"} >= {"constraint-layer"}
-    assert len(ms.pours) == 3
+    act = m.build(m.params_class(variant="bidirectional", thickness=45.0), segments=24)
+    layers, premade = pour_plan(act)
+    assert [p.name for p, _ in premade] == ["constraint-layer"]
+    assert [[p.role for p, _ in layer] for layer in layers] == [["soft-body"]]
+    one_sided = m.build(m.params_class(), segments=24)
+    layers, premade = pour_plan(one_sided)  # chambers down: the constraint layer poured on top
+    assert premade == [] and [[p.name for p, _ in layer] for layer in layers][1] == [
+        "constraint-layer"
+    ]

@@ -279,6 +279,22 @@ def test_keys_hang_from_a_top_half_too_thin_for_their_sockets():
     assert err.value.parameter == "mold.key_height"
 
 
+def test_lost_wax_refuses_rods_on_two_levels():
+    """The bidirectional pleated segment's rods run one above the other (z = +-5 mm): split
+    through one, the other's seats close around it in one half, which then cannot leave
+    (withdrawal collided by 60 mm^3). Refused up front, naming the levels; nothing is made."""
+    from fabkit.actuators.pleated import PleatedParams
+    from fabkit.actuators.pleated import build as build_pleated
+    from fabkit.errors import ValidationError
+
+    act = build_pleated(PleatedParams(variant="bidirectional", thickness=33.2), segments=32)
+    assert act.check() == []
+    with pytest.raises(ValidationError, match="rods lie at -5 and 5 mm") as err:
+        make_mold_set(act, "lost-wax", segments=32)
+    assert err.value.parameter == "process"
+    assert "fabkit actuator export pleated" in err.value.hint
+
+
 def test_lost_wax_refuses_a_chamber_without_a_port():
     """The ribbed segment's channels are pierced after casting (Process 3.1 step 9): a wax core
     there could be neither held nor melted out."""
