@@ -206,9 +206,7 @@ def make(
             )
         )
     back = np.linalg.inv(to_pour)
-    core_parts, core_pour = _core_mold_stage(
-        [w.transform(back) for _, _, w, _ in waxes], [r.transform(back) for r in rod_solids], f
-    )
+    core_parts, core_pour = _core_mold_stage(*_core_mold_layout(waxes, rods, back, f), f)
     parts.extend(core_parts)
 
     pours = [core_pour, Pour("wax-core", WAX, wax, 2, CORE_STAGE, "around the support rod(s)")]
@@ -266,6 +264,41 @@ def make(
         features=f,
         notes=tuple(notes),
     )
+
+
+def _core_mold_layout(waxes, rods, back: np.ndarray, f: MoldFeatures):
+    """The wax cores and their rods as the core mold holds them: in the actuator frame, each
+    core's far face up, flush with the rubber's top where the wax goes in. Cores stacked one
+    above the other (their footprints meet: the bidirectional pleated segment's) could not
+    both reach the top, so each is turned far face up (a half turn about x for one facing
+    down) and they are laid side by side, two rubber walls apart."""
+    cores = [(w.transform(back), c) for _, c, w, _ in waxes]
+    rod_of = {cname: solid.transform(back) for solid, _, cname, _ in rods}
+    boxes = [w.bounds for w, _ in cores]
+    stacked = any(
+        np.all(a[0][:2] < b[1][:2]) and np.all(b[0][:2] < a[1][:2])
+        for i, a in enumerate(boxes)
+        for b in boxes[i + 1 :]
+    )
+    if not stacked:
+        return [w for w, _ in cores], [rod_of[c.name] for _, c in cores if c.name in rod_of]
+    out_cores, out_rods, y_next = [], [], None
+    for wax, chamber in cores:
+        turn = np.eye(4)
+        if chamber.direction[2] < 0:
+            turn[:3, :3] = np.diag([1.0, -1.0, -1.0])
+        group = [wax.transform(turn)]
+        if chamber.name in rod_of:
+            group.append(rod_of[chamber.name].transform(turn))
+        lo = min(float(g.bounds[0][1]) for g in group)
+        hi = max(float(g.bounds[1][1]) for g in group)
+        shift = np.eye(4)
+        if y_next is not None:
+            shift[1, 3] = y_next - lo
+        out_cores.append(group[0].transform(shift))
+        out_rods += [g.transform(shift) for g in group[1:]]
+        y_next = hi + shift[1, 3] + 2.0 * f.core_mold_wall
+    return out_cores, out_rods
 
 
 class _Order:
@@ -442,18 +475,6 @@ def _outer_mold(cast, wax, rods, embedded, actuator, layout: _Layout, f: MoldFea
         b = sheet.transform(rot).bounds
         z_split = float((b[0][2] + b[1][2]) / 2)
     elif rod_solids:
-        levels = sorted({round(float(sum(r.transform(rot).bounds)[2]) / 2, 6) for r in rod_solids})
-        if levels[-1] - levels[0] > 1e-6:
-            # a rod wholly in one half is closed in by its seats there and locks that half
-            raise ValidationError(
-                f"process = 'lost-wax': the {actuator.morphology} design's support rods lie at "
-                f"{' and '.join(f'{z:g}' for z in levels)} mm across the split; a two-part "
-                "mold split through one of them would lock on the other",
-                parameter="process",
-                value="lost-wax",
-                hint="no fabkit process molds this design yet; its parts and chambers export "
-                f"for a mold of your own: fabkit actuator export {actuator.morphology}",
-            )
         b = rod_solids[0].bounds
         z_split = float((b[0][2] + b[1][2]) / 2)
     else:
@@ -565,6 +586,17 @@ def _loose_pieces(cast, wax, rods, seats, embedded, actuator, layout, b_lo, b_hi
             notches.append(
                 Solid.box_between((xc - rad - c, na, b_lo[2] - 1.0), (xc + rad + c, nb, c_lo[2]))
             )
+    elif len(_rod_levels(rods)) > 1:
+        for name, piece, pull, notch in _rod_end_blocks(rods, seats, c_lo, c_hi, b_lo, b_hi, f):
+            pieces.append(
+                (
+                    name,
+                    piece,
+                    pull,
+                    "holds the rods' ends on their two levels; slid off along the rods first",
+                )
+            )
+            notches.append(notch)
     for bore in actuator.bores:
         piece, notch = _bore_pieces(bore, actuator, layout, b_lo, b_hi, f)
         if piece is not None:
@@ -574,6 +606,37 @@ def _loose_pieces(cast, wax, rods, seats, embedded, actuator, layout, b_lo, b_hi
             )
         notches.append(notch)
     return pieces, notches
+
+
+def _rod_levels(rods) -> list[float]:
+    """The distinct heights (pour frame) of the rods' axes."""
+    return sorted({round(float(r[0].bounds[0][2] + r[0].bounds[1][2]) / 2, 6) for r in rods})
+
+
+def _rod_end_blocks(rods, seats, c_lo, c_hi, b_lo, b_hi, f: MoldFeatures):
+    """Rods on two levels (the bidirectional pleated segment's, one above the other): a split
+    through one leaves the other closed in by its seats in one half, which could not leave. So
+    each end of the rods sits in an end block instead, from the cast's end face out through
+    the mold's end wall (and :data:`PIN_HANDLE_MM` beyond, a handle), slid off along the rods
+    before the halves open. Yields ``(name, piece, pull, notch)``; the rods run along x."""
+    c = f.clearance
+    lo = np.min([r[0].bounds[0] for r in rods], axis=0)
+    hi = np.max([r[0].bounds[1] for r in rods], axis=0)
+    y0, y1 = max(lo[1] - f.wall, b_lo[1] + f.wall), min(hi[1] + f.wall, b_hi[1] - f.wall)
+    z0, z1 = max(lo[2] - f.wall, b_lo[2] + f.wall), min(hi[2] + f.wall, b_hi[2] - f.wall)
+    for name, x_in, x_out, sign in (
+        ("rod-end-block-inlet", c_lo[0], b_lo[0], -1.0),
+        ("rod-end-block-far", c_hi[0], b_hi[0], 1.0),
+    ):
+        reach = lo[0] if sign < 0 else hi[0]
+        if sign * (reach - x_in) <= 1e-6:
+            continue  # no rod reaches past the cast at this end
+        handle = x_out + sign * PIN_HANDLE_MM
+        xa, xb = sorted((x_in, handle))
+        block = Solid.box_between((xa, y0, z0), (xb, y1, z1))
+        na, nb = sorted((x_in, x_out + sign * 1.0))
+        notch = Solid.box_between((na, y0 - c, z0 - c), (nb, y1 + c, z1 + c))
+        yield name, block.cut_all(seats), (sign, 0.0, 0.0), notch
 
 
 #: Loose-piece name of a bore's pin, by its fit.

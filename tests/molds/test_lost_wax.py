@@ -117,8 +117,8 @@ def test_registry_tolerates_missing_modules(pleated):
 
 def test_a_layer_between_others_is_made_beforehand():
     """A two-sided design has no top for a second pour: its constraint layer, between the two
-    soft sides, is made beforehand and placed as an insert. (The bidirectional pleated mold
-    itself is refused: test_lost_wax_designs.py, rods on two levels.)"""
+    soft sides, is made beforehand and placed as an insert (the whole bidirectional mold set:
+    test_lost_wax_designs.py)."""
     from fabkit.molds.lost_wax import _layout, _pour_layers
 
     def pour_plan(act):

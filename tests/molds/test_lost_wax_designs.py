@@ -279,20 +279,47 @@ def test_keys_hang_from_a_top_half_too_thin_for_their_sockets():
     assert err.value.parameter == "mold.key_height"
 
 
-def test_lost_wax_refuses_rods_on_two_levels():
-    """The bidirectional pleated segment's rods run one above the other (z = +-5 mm): split
-    through one, the other's seats close around it in one half, which then cannot leave
-    (withdrawal collided by 60 mm^3). Refused up front, naming the levels; nothing is made."""
+@pytest.fixture(scope="module")
+def bidirectional_set():
     from fabkit.actuators.pleated import PleatedParams
     from fabkit.actuators.pleated import build as build_pleated
-    from fabkit.errors import ValidationError
 
     act = build_pleated(PleatedParams(variant="bidirectional", thickness=33.2), segments=32)
     assert act.check() == []
-    with pytest.raises(ValidationError, match="rods lie at -5 and 5 mm") as err:
-        make_mold_set(act, "lost-wax", segments=32)
-    assert err.value.parameter == "process"
-    assert "fabkit actuator export pleated" in err.value.hint
+    return make_mold_set(act, "lost-wax", segments=32)
+
+
+def test_bidirectional_pleated_rods_on_two_levels_sit_in_end_blocks(bidirectional_set):
+    """The bidirectional pleated segment's rods run one above the other (z = +-5 mm). Split
+    through one, the other's seats closed around it in one half, which could not leave
+    (withdrawal collided by 31-61 mm^3). Their ends now sit in two end blocks slid off along
+    the rods before the halves open; all seven checks pass."""
+    ms = bidirectional_set
+    assert ms.report.passed, [c.message for c in ms.report.failures]
+    blocks = {p.name: p for p in ms.parts if p.name.startswith("rod-end-block")}
+    assert {n: p.pull_direction for n, p in blocks.items()} == {
+        "rod-end-block-inlet": (-1.0, 0.0, 0.0),
+        "rod-end-block-far": (1.0, 0.0, 0.0),
+    }
+    halves = [p for p in ms.parts if p.name.startswith("outer-mold-")]
+    assert max(p.withdraw_order for p in blocks.values()) < min(h.withdraw_order for h in halves)
+    rods = [p.assembled for p in ms.parts if p.name.startswith("support-rod")]
+    assert len(rods) == 2 and all((h.assembled & r).volume < 1e-6 for h in halves for r in rods)
+
+
+def test_stacked_wax_cores_lie_side_by_side_in_the_core_mold(bidirectional_set):
+    """In one rubber block the lower core would be sealed under the upper one: no wax could
+    reach it. The core mold holds them side by side, each far face flush with the top."""
+    ms = bidirectional_set
+    model = ms.part("core-model").assembled
+    top, mid = model.bounds[1][2], float(np.mean(model.bounds[:, 1]))
+    sides = [[q for q in model.components() if (q.bounds[0][1] > mid) == up] for up in (0, 1)]
+    assert all(sides)
+    assert max(q.bounds[1][1] for q in sides[0]) < min(q.bounds[0][1] for q in sides[1])
+    for side in sides:  # each core reaches the rubber's top
+        assert max(q.bounds[1][2] for q in side) == pytest.approx(top)
+    volumes = [sum(q.volume for q in side) for side in sides]
+    assert volumes[0] == pytest.approx(volumes[1], rel=1e-6)
 
 
 def test_lost_wax_refuses_a_chamber_without_a_port():
