@@ -53,14 +53,25 @@ PAIRS = [
 ]
 
 
-def fuzzed_design(name: str, index: int, segments: int | None = None, *, wide: bool = False):
+def fuzzed_design(
+    name: str,
+    index: int,
+    segments: int | None = None,
+    *,
+    wide: bool = False,
+    base: dict | None = None,
+):
     """The ``index``-th valid perturbed design of morphology ``name``: (params dict, actuator),
     built at ``segments`` (default: the generator's). ``wide``: factors log-uniform in
-    [1 / WIDE, WIDE] instead (most such draws break a rule and are redrawn)."""
+    [1 / WIDE, WIDE] instead (most such draws break a rule and are redrawn). ``base``: the
+    parameters perturbed from, over the defaults (another variant)."""
     morph = get_morphology(name)
     build = morph.build if segments is None else partial(morph.build, segments=segments)
-    defaults = {k: v for k, v in morph.params_class().to_dict().items() if isinstance(v, float)}
-    rng = random.Random(f"fabkit-fuzz/{name}/{index}" + ("/wide" if wide else ""))
+    start = morph.params_class(**(base or {})).to_dict()
+    defaults = {k: v for k, v in start.items() if isinstance(v, float)}
+    fixed = {k: v for k, v in (base or {}).items() if k not in defaults}
+    tag = "".join(f"/{k}={v}" for k, v in sorted((base or {}).items()))
+    rng = random.Random(f"fabkit-fuzz/{name}/{index}" + ("/wide" if wide else "") + tag)
 
     def factor() -> float:
         if wide:
@@ -70,7 +81,7 @@ def fuzzed_design(name: str, index: int, segments: int | None = None, *, wide: b
     for _ in range(WIDE_DRAWS if wide else MAX_DRAWS):
         kw = {k: v * factor() for k, v in defaults.items() if rng.random() < SHARE}
         try:
-            return kw, build(morph.params_class(**kw))
+            return kw, build(morph.params_class(**fixed, **kw))
         except ValidationError:
             continue
     raise AssertionError(f"{name}: no valid design in {MAX_DRAWS} draws")
@@ -115,6 +126,20 @@ def test_widely_fuzzed_design_molds_pass_every_check(name, process):
     kw, act = fuzzed_design(name, 0, segments=SEGMENTS, wide=True)
     assert act.check() == [], kw
     ms = make_mold_set(act, process, segments=SEGMENTS)
+    failures = {c.name: c.message for c in ms.report.checks if not c.passed}
+    assert not failures, (kw, failures)
+
+
+#: The bidirectional pleated segment (its rods on two levels), thick enough for its channels.
+BIDIRECTIONAL = {"variant": "bidirectional", "thickness": 40.0}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("index", range(DESIGNS))
+def test_fuzzed_bidirectional_pleated_molds_pass_every_check(index):
+    kw, act = fuzzed_design("pleated", index, segments=SEGMENTS, base=BIDIRECTIONAL)
+    assert act.params.variant == "bidirectional" and act.check() == [], kw
+    ms = make_mold_set(act, "lost-wax", segments=SEGMENTS)
     failures = {c.name: c.message for c in ms.report.checks if not c.passed}
     assert not failures, (kw, failures)
 
