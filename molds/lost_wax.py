@@ -282,7 +282,7 @@ def _core_mold_layout(waxes, rods, back: np.ndarray, f: MoldFeatures):
     )
     if not stacked:
         return [w for w, _ in cores], [rod_of[c.name] for _, c in cores if c.name in rod_of]
-    out_cores, out_rods, y_next = [], [], None
+    groups = []
     for wax, chamber in cores:
         turn = np.eye(4)
         if chamber.direction[2] < 0:
@@ -290,9 +290,14 @@ def _core_mold_layout(waxes, rods, back: np.ndarray, f: MoldFeatures):
         group = [wax.transform(turn)]
         if chamber.name in rod_of:
             group.append(rod_of[chamber.name].transform(turn))
+        groups.append(group)
+    top = max(float(w.bounds[1][2]) for w, *_ in groups)
+    out_cores, out_rods, y_next = [], [], None
+    for group in groups:
         lo = min(float(g.bounds[0][1]) for g in group)
         hi = max(float(g.bounds[1][1]) for g in group)
         shift = np.eye(4)
+        shift[2, 3] = top - float(group[0].bounds[1][2])  # far faces on one level, the top
         if y_next is not None:
             shift[1, 3] = y_next - lo
         out_cores.append(group[0].transform(shift))
@@ -620,6 +625,13 @@ def _rod_end_blocks(rods, seats, c_lo, c_hi, b_lo, b_hi, f: MoldFeatures):
     the mold's end wall (and :data:`PIN_HANDLE_MM` beyond, a handle), slid off along the rods
     before the halves open. Yields ``(name, piece, pull, notch)``; the rods run along x."""
     c = f.clearance
+    if any(int(np.argmax(np.ptp(r[0].bounds, axis=0))) != 0 for r in rods):
+        raise ValidationError(
+            "process = 'lost-wax': this design's support rods lie on two levels and not all "
+            "run along x, where rod end blocks could slide off them",
+            parameter="process",
+            value="lost-wax",
+        )
     lo = np.min([r[0].bounds[0] for r in rods], axis=0)
     hi = np.max([r[0].bounds[1] for r in rods], axis=0)
     y0, y1 = max(lo[1] - f.wall, b_lo[1] + f.wall), min(hi[1] + f.wall, b_hi[1] - f.wall)
