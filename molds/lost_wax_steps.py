@@ -164,9 +164,14 @@ def _steps(actuator, layers, wax, rods, core_pour, z_split, pieces, plugs, senso
             "3.3 step 4",
         ),
         (
-            "Lay the wax core(s) with their rods into the core seats of one mold half"
-            + (f" with the {', '.join(n for n, _, _, _ in pieces)}" if pieces else "")
-            + f", close the other half (split at z = {z_split:.2f} mm) on the alignment keys and "
+            (
+                "Lay the wax core(s) with their rods into one mold half and fit the "
+                + ", ".join(n for n, _, _, _ in pieces)
+                + ";"
+                if pieces
+                else "Lay the wax core(s) with their rods into the core seats of one mold half,"
+            )
+            + f" close the other half (split at z = {z_split:.2f} mm) on the alignment keys and "
             "clamp the ears with screws (Fig. 3-11 C, 3-12 C).",
             "3.3 step 5",
         ),
