@@ -307,6 +307,43 @@ def test_bidirectional_pleated_rods_on_two_levels_sit_in_end_blocks(bidirectiona
     assert len(rods) == 2 and all((h.assembled & r).volume < 1e-6 for h in halves for r in rods)
 
 
+@pytest.mark.parametrize(
+    ("name", "kw"),
+    [
+        ("pleated", {}),
+        ("pleated", {"variant": "bidirectional", "thickness": 33.2}),
+        ("fish_tail", {}),
+        ("finger", {}),
+        ("cylindrical", {}),
+    ],
+)
+def test_every_wax_core_reaches_the_core_molds_top(name, kw):
+    """The wax is poured into the rubber core mold from its open top: each core's far face
+    must lie in that top, or the core is sealed in rubber."""
+    from fabkit.molds.lost_wax import _core_mold_layout
+
+    m = get_morphology(name)
+    act = m.build(m.params_class(**kw), segments=32)
+    ms = make_mold_set(act, "lost-wax", segments=32)
+    rubber_top = ms.part("core-mold-rubber").assembled.bounds[1][2]
+    back = np.linalg.inv(ms.cast_placement)
+
+    def chamber_of(part):  # wax-core-SIDE / support-rod-SIDE, or the only chamber
+        return next(c for c in act.chambers if len(act.chambers) == 1 or part.name.endswith(c.side))
+
+    cast = [p for p in ms.parts if p.stage == "cast"]
+    waxes = [(p.name, chamber_of(p), p.assembled, False) for p in cast if p.role == "core"]
+    rods = [
+        (p.assembled, p.pull_direction, chamber_of(p).name, ())
+        for p in cast
+        if p.name.startswith("support-rod")
+    ]
+    cores, _ = _core_mold_layout(waxes, rods, back, ms.features)
+    assert len(cores) == len(act.chambers)
+    for core in cores:
+        assert core.bounds[1][2] == pytest.approx(rubber_top, abs=1e-6)
+
+
 def test_stacked_wax_cores_lie_side_by_side_in_the_core_mold(bidirectional_set):
     """In one rubber block the lower core would be sealed under the upper one: no wax could
     reach it. The core mold holds them side by side, each far face flush with the top."""
