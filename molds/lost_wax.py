@@ -137,12 +137,14 @@ def make(
     # coincident surfaces leaves zero-thickness bridges between the pieces of wax
     bores = [grown_rod(r, WAX_ROD_GAP_MM, segments) for r in rod_solids]
     many = len(actuator.chambers) > 1
-    waxes, core_spaces = [], []
+    waxes, models, core_spaces = [], [], []
     for c, (_, solid) in zip(actuator.chambers, chambers, strict=True):
         mine = [(p.name, place(p.solid)) for p in plugs if _plug_of(c, p, to_pour)]
         core_spaces += mine
-        core = Solid.union_all([solid, *(s for _, s in mine)]).cut_all(bores).without_slivers()
+        whole = Solid.union_all([solid, *(s for _, s in mine)])
+        core = whole.cut_all(bores).without_slivers()
         waxes.append((f"wax-core-{c.side}" if many else "wax-core", c, core, bool(mine)))
+        models.append((c, whole))
     wax = Solid.union_all(w for _, _, w, _ in waxes)
     if plugs:
         notes.append(
@@ -206,7 +208,11 @@ def make(
             )
         )
     back = np.linalg.inv(to_pour)
-    core_parts, core_pour = _core_mold_stage(*_core_mold_layout(waxes, rods, back, f), f)
+    # the printed core model is each whole core and its rod thinned by a hair: one closed
+    # part (the cut wax plus the rod would be pieces a hair apart, and the rod at its own
+    # size would share the passage's surface); the rubber then grips the rod by that hair
+    model_rods = [(grown_rod(r[0], -WAX_ROD_GAP_MM, segments), *r[1:]) for r in rods]
+    core_parts, core_pour = _core_mold_stage(*_core_mold_layout(models, model_rods, back, f), f)
     parts.extend(core_parts)
 
     pours = [core_pour, Pour("wax-core", WAX, wax, 2, CORE_STAGE, "around the support rod(s)")]
@@ -266,13 +272,14 @@ def make(
     )
 
 
-def _core_mold_layout(waxes, rods, back: np.ndarray, f: MoldFeatures):
-    """The wax cores and their rods as the core mold holds them: in the actuator frame, each
-    core's far face up, flush with the rubber's top where the wax goes in. Cores stacked one
+def _core_mold_layout(cores, rods, back: np.ndarray, f: MoldFeatures):
+    """The wax cores (``(chamber, whole core)`` pairs in the pour frame, uncut by their rods)
+    and their rods as the core mold holds them: in the actuator frame, each core's far face
+    up, flush with the rubber's top where the wax goes in. Cores stacked one
     above the other (their footprints meet: the bidirectional pleated segment's) could not
     both reach the top, so each is turned far face up (a half turn about x for one facing
     down) and they are laid side by side, two rubber walls apart."""
-    cores = [(w.transform(back), c) for _, c, w, _ in waxes]
+    cores = [(w.transform(back), c) for c, w in cores]
     rod_of = {cname: solid.transform(back) for solid, _, cname, _ in rods}
     boxes = [w.bounds for w, _ in cores]
     stacked = any(

@@ -142,12 +142,15 @@ def passage_section(solid: Solid, point: np.ndarray, d: np.ndarray):
 
 
 def grown_rod(rod: Solid, by: float, segments: int) -> Solid:
-    """An axis-aligned rod with its radius grown by ``by`` (same axis and length)."""
+    """An axis-aligned rod with its radius grown by ``by`` (same axis and length; a negative
+    ``by`` thins it)."""
     b = rod.bounds
     axis = int(np.argmax(b[1] - b[0]))
     r = float(np.delete(b[1] - b[0], axis).max()) / 2
-    if by <= 0:
+    if by == 0:
         return rod
+    if r + by <= 0:
+        raise ValueError(f"by = {by}: a rod of radius {r:.4g} mm cannot be thinned that much")
     d = np.zeros(3)
     d[axis] = 1.0
     start = (b[0] + b[1]) / 2

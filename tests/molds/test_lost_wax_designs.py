@@ -332,7 +332,7 @@ def test_every_wax_core_reaches_the_core_molds_top(name, kw):
         return next(c for c in act.chambers if len(act.chambers) == 1 or part.name.endswith(c.side))
 
     cast = [p for p in ms.parts if p.stage == "cast"]
-    waxes = [(p.name, chamber_of(p), p.assembled, False) for p in cast if p.role == "core"]
+    waxes = [(chamber_of(p), p.assembled) for p in cast if p.role == "core"]
     rods = [
         (p.assembled, p.pull_direction, chamber_of(p).name, ())
         for p in cast
@@ -657,3 +657,20 @@ def test_a_pocket_insert_is_glued_in_before_the_pour_that_reaches_it():
     layers = [[(None, touching)], [(None, far)], [(None, touching)]]
     assert _closing_pour(layers, [(None, insert)]) == [2]  # the first pour does not count
     assert _closing_pour(layers[:2], [(None, insert)]) == [1]  # none reaches it: the second
+
+
+@pytest.mark.parametrize(
+    ("name", "kw"),
+    [("pleated", {}), ("fish_tail", {}), ("finger", {}), ("cylindrical", {})],
+)
+def test_the_printed_core_model_is_one_closed_body_per_core(name, kw):
+    """The core model is printed as one part per wax core, its rod included: a core cut by its
+    rod and the rod added back would be pieces a hair apart (the pleated model was 11)."""
+    m = get_morphology(name)
+    act = m.build(m.params_class(**kw), segments=32)
+    ms = make_mold_set(act, "lost-wax", segments=32)
+    model = ms.part("core-model").assembled
+    bodies = model.components()
+    assert len(bodies) == len(act.chambers)
+    assert all(b.volume > 0 for b in bodies)
+    assert model.stl_edge_defects() == 0
