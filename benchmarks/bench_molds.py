@@ -3,7 +3,7 @@
 Run: ``python benchmarks/bench_molds.py``. For each default design issue 3 names and each
 registered process that can make it, prints the best of REPEATS runs of each stage, the total
 beside the target (a full mold set with verification under 2 s per default design, issue 3) and
-their ratio, and whether all seven checks passed. A process that refuses a design (lost wax and
+their ratio, and whether every check passed. A process that refuses a design (lost wax and
 the ribbed segment's portless channels) says why; processes whose module is not installed yet
 are listed as unavailable. The build sheet (numbers and BUILD.md, without the matplotlib previews)
 is timed as an extra column outside the target.

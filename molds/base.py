@@ -142,7 +142,9 @@ class MoldPart:
 
 @dataclass(frozen=True)
 class Pour:
-    """One pour, in order: a material filling ``solid`` (assembled frame of ``stage``)."""
+    """One pour, in order: a material filling ``solid`` (assembled frame of ``stage``, +z up).
+    ``removed`` names the stage's parts taken out before it (the core model and the lid before
+    the wax goes into the rubber core mold); every other part of the stage is in place."""
 
     name: str
     material: str
@@ -150,6 +152,7 @@ class Pour:
     order: int
     stage: str = CAST_STAGE
     notes: str = ""
+    removed: tuple[str, ...] = ()
 
     @property
     def volume_mm3(self) -> float:
@@ -171,6 +174,7 @@ class Pour:
             "volume_mm3": self.volume_mm3,
             "mass_g": self.mass_g,
             "notes": self.notes,
+            "removed": list(self.removed),
         }
 
 

@@ -37,6 +37,7 @@ from fabkit.errors import ValidationError
 from fabkit.solid import DEFAULT_SEGMENTS, Solid
 
 from .base import CAST_STAGE, MoldPart, MoldSet, OpenFace, Pour, box_corners
+from .core_layout import core_mold_layout, pour_openings
 from .features import (
     MoldFeatures,
     clamp_ears,
@@ -70,6 +71,8 @@ AFTER_CAST_ROLES = ("plug",)
 
 #: A film is a sheet when its thickness is at most this fraction of its smaller other extent.
 SHEET_RATIO = 0.05
+#: A layer spans the body when it reaches the body's bounds within this (mm).
+SPAN_TOL_MM = 1e-6
 
 #: Notches cut for loose pieces run this far into the cast (which is cavity anyway), so their
 #: end faces never coincide with the cast's.
@@ -137,15 +140,17 @@ def make(
     # coincident surfaces leaves zero-thickness bridges between the pieces of wax
     bores = [grown_rod(r, WAX_ROD_GAP_MM, segments) for r in rod_solids]
     many = len(actuator.chambers) > 1
-    waxes, models, core_spaces = [], [], []
+    wholes, core_spaces, plugged = [], [], []
     for c, (_, solid) in zip(actuator.chambers, chambers, strict=True):
         mine = [(p.name, place(p.solid)) for p in plugs if _plug_of(c, p, to_pour)]
         core_spaces += mine
-        whole = Solid.union_all([solid, *(s for _, s in mine)])
-        core = whole.cut_all(bores).without_slivers()
-        waxes.append((f"wax-core-{c.side}" if many else "wax-core", c, core, bool(mine)))
-        models.append((c, whole))
-    wax = Solid.union_all(w for _, _, w, _ in waxes)
+        plugged.append(bool(mine))
+        wholes.append((c, Solid.union_all([solid, *(s for _, s in mine)])))
+    back = np.linalg.inv(to_pour)
+    waxes, wells, move_of, shaved = _wax_cores(
+        wholes, plugged, rods, bores, embedded, back, many, f
+    )
+    wax = Solid.union_all(w for _, _, w, *_ in waxes)
     if plugs:
         notes.append(
             "the priming plugs are not cast in: their bores are part of the wax cores and the "
@@ -169,7 +174,7 @@ def make(
                 name, solid, "mold", PRINT_MATERIAL, pull=pull, order=order.next(), notes=note
             )
         )
-    for name, _, solid, with_plug in waxes:
+    for name, _, solid, with_plug, *_ in waxes:
         note = "melted out (step G)" + (", with the priming-plug bore" if with_plug else "")
         parts.append(
             MoldPart.from_assembled(name, solid, "core", WAX, order=order.next(), notes=note)
@@ -207,15 +212,29 @@ def make(
                 notes="glued into its pocket before the pour that closes it (Fig. 3-21 d)",
             )
         )
-    back = np.linalg.inv(to_pour)
     # the printed core model is each whole core and its rod thinned by a hair: one closed
     # part (the cut wax plus the rod would be pieces a hair apart, and the rod at its own
     # size would share the passage's surface); the rubber then grips the rod by that hair
-    model_rods = [(grown_rod(r[0], -WAX_ROD_GAP_MM, segments), *r[1:]) for r in rods]
-    core_parts, core_pour = _core_mold_stage(*_core_mold_layout(models, model_rods, back, f), f)
+    # (plus the wells over faces below the rubber's top: core_layout)
+    core_parts, core_pour = _core_mold_stage(
+        [*(whole_cm for *_, whole_cm in waxes), *wells],
+        [grown_rod(r[0], -WAX_ROD_GAP_MM, segments).transform(move_of[r[2]]) for r in rods],
+        f,
+    )
     parts.extend(core_parts)
-
-    pours = [core_pour, Pour("wax-core", WAX, wax, 2, CORE_STAGE, "around the support rod(s)")]
+    wax_poured = Solid.union_all(poured for *_, poured, _ in waxes)
+    pours = [
+        core_pour,
+        Pour(
+            "wax-core",
+            WAX,
+            wax_poured,
+            2,
+            CORE_STAGE,
+            "around the support rod(s)",
+            removed=("core-model", "core-mold-lid"),
+        ),
+    ]
     filler = getattr(actuator.params, "filler_material", None)
     for i, layer in enumerate(layers):
         material = layer[0][0].material
@@ -254,7 +273,19 @@ def make(
             r = port.diameter / 2 + 0.5
             open_faces.append(OpenFace(port.name, "port", tuple(pos - r), tuple(pos + r)))
 
-    steps = _steps(actuator, layers, wax, rods, core_pour, z_split, pieces, plugs, sensors)
+    steps = _steps(
+        actuator,
+        layers,
+        wax_poured,
+        rods,
+        core_pour,
+        z_split,
+        pieces,
+        plugs,
+        sensors,
+        shaved=shaved,
+        wells=len(wells),
+    )
     return MoldSet(
         design=actuator.morphology,
         process="lost-wax",
@@ -272,45 +303,35 @@ def make(
     )
 
 
-def _core_mold_layout(cores, rods, back: np.ndarray, f: MoldFeatures):
-    """The wax cores (``(chamber, whole core)`` pairs in the pour frame, uncut by their rods)
-    and their rods as the core mold holds them: in the actuator frame, each core's far face
-    up, flush with the rubber's top where the wax goes in. Cores stacked one
-    above the other (their footprints meet: the bidirectional pleated segment's) could not
-    both reach the top, so each is turned far face up (a half turn about x for one facing
-    down) and they are laid side by side, two rubber walls apart."""
-    cores = [(w.transform(back), c) for c, w in cores]
-    rod_of = {cname: solid.transform(back) for solid, _, cname, _ in rods}
-    boxes = [w.bounds for w, _ in cores]
-    stacked = any(
-        np.all(a[0][:2] < b[1][:2]) and np.all(b[0][:2] < a[1][:2])
-        for i, a in enumerate(boxes)
-        for b in boxes[i + 1 :]
+def _wax_cores(wholes, plugged, rods, bores, embedded, back, many, f: MoldFeatures):
+    """The wax cores, laid out in the core mold (:mod:`fabkit.molds.core_layout`) with the
+    flats and wells their pours need. Returns ``(waxes, wells, moves, shaved)``: per core
+    ``(name, chamber, core in the pour frame, with a plug bore, core as poured in the core
+    mold's frame, whole core there)``, the wells (core mold frame), each chamber's move into
+    the core mold by its name, and whether a core has a flat to shave off before the outer
+    mold."""
+    moves = core_mold_layout(wholes, rods, back, f)
+    cores = [whole.cut_all(bores).without_slivers() for _, whole in wholes]
+    flats_by_core, wells = pour_openings(
+        [
+            [q.transform(move) for q in core.components() if q.volume > 0]
+            for core, move in zip(cores, moves, strict=True)
+        ]
     )
-    if not stacked:
-        return [w for w, _ in cores], [rod_of[c.name] for _, c in cores if c.name in rod_of]
-    groups = []
-    for wax, chamber in cores:
-        turn = np.eye(4)
-        if chamber.direction[2] < 0:
-            turn[:3, :3] = np.diag([1.0, -1.0, -1.0])
-        group = [wax.transform(turn)]
-        if chamber.name in rod_of:
-            group.append(rod_of[chamber.name].transform(turn))
-        groups.append(group)
-    top = max(float(w.bounds[1][2]) for w, *_ in groups)
-    out_cores, out_rods, y_next = [], [], None
-    for group in groups:
-        lo = min(float(g.bounds[0][1]) for g in group)
-        hi = max(float(g.bounds[1][1]) for g in group)
-        shift = np.eye(4)
-        shift[2, 3] = top - float(group[0].bounds[1][2])  # far faces on one level, the top
-        if y_next is not None:
-            shift[1, 3] = y_next - lo
-        out_cores.append(group[0].transform(shift))
-        out_rods += [g.transform(shift) for g in group[1:]]
-        y_next = hi + shift[1, 3] + 2.0 * f.core_mold_wall
-    return out_cores, out_rods
+    waxes = []
+    for (c, whole), core, move, flats, with_plug in zip(
+        wholes, cores, moves, flats_by_core, plugged, strict=True
+    ):
+        # the flats exist in the core mold only: shaved off the poured wax (flash, under
+        # 0.2 mm) before the core goes into the outer mold, where it is the chamber again
+        whole_cm = Solid.union_all([whole.transform(move), *flats])
+        poured = core.transform(move)
+        if flats:
+            poured = whole_cm.cut_all(b.transform(move) for b in bores).without_slivers()
+        name = f"wax-core-{c.side}" if many else "wax-core"
+        waxes.append((name, c, core, with_plug, poured, whole_cm))
+    move_of = {c.name: m for (c, _), m in zip(wholes, moves, strict=True)}
+    return waxes, wells, move_of, any(flats_by_core)
 
 
 class _Order:
@@ -338,8 +359,11 @@ def _layout(actuator: Actuator) -> _Layout:
     A film sheet that leaves the cast (the fish tail's centre constraint continuing as the
     caudal fin) is clamped between two mold halves split on its mid-plane (Fig. 3-12 C); the
     cast is then poured with the inlet end up, the rods vertical, the fin hanging out of the
-    bottom. Otherwise one-sided designs are flipped (180 deg about x) so the chambers point
-    down and the constraint layer faces up (Fig. 3-11 D-E), and the mold splits at the rod axis.
+    bottom. A layer made beforehand that spans the body between its two sides (the
+    bidirectional pleated segment's constraint layer) is held the same way: poured flat, the
+    side under it would be sealed, and on end both sides fill from the top. Otherwise
+    one-sided designs are flipped (180 deg about x) so the chambers point down and the
+    constraint layer faces up (Fig. 3-11 D-E), and the mold splits at the rod axis.
     """
     sheet = _clamped_sheet(actuator)
     if sheet is not None:
@@ -363,24 +387,33 @@ def _layout(actuator: Actuator) -> _Layout:
 
 
 def _clamped_sheet(actuator: Actuator):
-    """(film part, unit normal) of a flat film reaching beyond the cast on a plane between two
-    opposite chambers, or None."""
+    """(part, unit normal) of the layer the mold is split on, on a plane between two opposite
+    chambers, or None: a flat film reaching beyond the cast (the fish tail's), or a layer not
+    poured with the body that spans it (the bidirectional pleated segment's constraint layer),
+    which would seal the body's lower side under it in a mold poured the other way up."""
     poured = [p.solid.bounds for p in actuator.parts if p.role in POURED_ROLES]
     body_lo = np.min([b[0] for b in poured], axis=0)
     body_hi = np.max([b[1] for b in poured], axis=0)
     dirs = [np.asarray(c.direction, float) for c in actuator.chambers]
     for p in actuator.parts:
-        if p.role != "film":
+        if p.role not in ("film", *POURED_ROLES) or p.role == "soft-body":
             continue
         lo, hi = p.solid.bounds
         ext = hi - lo
         k = int(np.argmin(ext))
-        if ext[k] > SHEET_RATIO * np.delete(ext, k).min():
-            continue
         n = np.zeros(3)
         n[k] = 1.0
-        sides = {float(np.sign(d @ n)) for d in dirs}
-        if {1.0, -1.0} <= sides and (np.any(hi > body_hi + 1.0) or np.any(lo < body_lo - 1.0)):
+        if not {1.0, -1.0} <= {float(np.sign(d @ n)) for d in dirs}:
+            continue
+        if p.role == "film":
+            thin = ext[k] <= SHEET_RATIO * np.delete(ext, k).min()
+            if thin and (np.any(hi > body_hi + 1.0) or np.any(lo < body_lo - 1.0)):
+                return p, n
+        elif all(
+            lo[i] <= body_lo[i] + SPAN_TOL_MM and hi[i] >= body_hi[i] - SPAN_TOL_MM
+            for i in range(3)
+            if i != k
+        ):
             return p, n
     return None
 
@@ -598,17 +631,6 @@ def _loose_pieces(cast, wax, rods, seats, embedded, actuator, layout, b_lo, b_hi
             notches.append(
                 Solid.box_between((xc - rad - c, na, b_lo[2] - 1.0), (xc + rad + c, nb, c_lo[2]))
             )
-    elif len(_rod_levels(rods)) > 1:
-        for name, piece, pull, notch in _rod_end_blocks(rods, seats, c_lo, c_hi, b_lo, b_hi, f):
-            pieces.append(
-                (
-                    name,
-                    piece,
-                    pull,
-                    "holds the rods' ends on their two levels; slid off along the rods first",
-                )
-            )
-            notches.append(notch)
     for bore in actuator.bores:
         piece, notch = _bore_pieces(bore, actuator, layout, b_lo, b_hi, f)
         if piece is not None:
@@ -618,44 +640,6 @@ def _loose_pieces(cast, wax, rods, seats, embedded, actuator, layout, b_lo, b_hi
             )
         notches.append(notch)
     return pieces, notches
-
-
-def _rod_levels(rods) -> list[float]:
-    """The distinct heights (pour frame) of the rods' axes."""
-    return sorted({round(float(r[0].bounds[0][2] + r[0].bounds[1][2]) / 2, 6) for r in rods})
-
-
-def _rod_end_blocks(rods, seats, c_lo, c_hi, b_lo, b_hi, f: MoldFeatures):
-    """Rods on two levels (the bidirectional pleated segment's, one above the other): a split
-    through one leaves the other closed in by its seats in one half, which could not leave. So
-    each end of the rods sits in an end block instead, from the cast's end face out through
-    the mold's end wall (and :data:`PIN_HANDLE_MM` beyond, a handle), slid off along the rods
-    before the halves open. Yields ``(name, piece, pull, notch)``; the rods run along x."""
-    c = f.clearance
-    if any(int(np.argmax(np.ptp(r[0].bounds, axis=0))) != 0 for r in rods):
-        raise ValidationError(
-            "process = 'lost-wax': this design's support rods lie on two levels and not all "
-            "run along x, where rod end blocks could slide off them",
-            parameter="process",
-            value="lost-wax",
-        )
-    lo = np.min([r[0].bounds[0] for r in rods], axis=0)
-    hi = np.max([r[0].bounds[1] for r in rods], axis=0)
-    y0, y1 = max(lo[1] - f.wall, b_lo[1] + f.wall), min(hi[1] + f.wall, b_hi[1] - f.wall)
-    z0, z1 = max(lo[2] - f.wall, b_lo[2] + f.wall), min(hi[2] + f.wall, b_hi[2] - f.wall)
-    for name, x_in, x_out, sign in (
-        ("rod-end-block-inlet", c_lo[0], b_lo[0], -1.0),
-        ("rod-end-block-far", c_hi[0], b_hi[0], 1.0),
-    ):
-        reach = lo[0] if sign < 0 else hi[0]
-        if sign * (reach - x_in) <= 1e-6:
-            continue  # no rod reaches past the cast at this end
-        handle = x_out + sign * PIN_HANDLE_MM
-        xa, xb = sorted((x_in, handle))
-        block = Solid.box_between((xa, y0, z0), (xb, y1, z1))
-        na, nb = sorted((x_in, x_out + sign * 1.0))
-        notch = Solid.box_between((na, y0 - c, z0 - c), (nb, y1 + c, z1 + c))
-        yield name, block.cut_all(seats), (sign, 0.0, 0.0), notch
 
 
 #: Loose-piece name of a bore's pin, by its fit.

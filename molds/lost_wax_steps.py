@@ -132,8 +132,23 @@ def _closing_pour(layers, inserts) -> list[int]:
     return out
 
 
-def _steps(actuator, layers, wax, rods, core_pour, z_split, pieces, plugs, sensors) -> list[Step]:
-    """Process 3.3 steps 1-13 with this design's materials and quantities."""
+def _steps(
+    actuator,
+    layers,
+    wax,
+    rods,
+    core_pour,
+    z_split,
+    pieces,
+    plugs,
+    sensors,
+    *,
+    shaved=False,
+    wells=0,
+) -> list[Step]:
+    """Process 3.3 steps 1-13 with this design's materials and quantities (``wax`` as poured).
+    ``shaved``: a core has a pour flat to shave off first; ``wells`` counts the pockets
+    filled through a well in the rubber (core_layout)."""
     bw = get_material(WAX)
     cm = get_material(CORE_MOLD_MATERIAL)
     wax_ml = mm3_to_ml(wax.volume)
@@ -159,12 +174,23 @@ def _steps(actuator, layers, wax, rods, core_pour, z_split, pieces, plugs, senso
         (
             f"Heat {bw.name} (melts at {bw.melt_temperature_c:g} degC) to "
             f"{bw.pour_temperature_c:g} degC and the mold to the same temperature; inject "
-            f"{wax_ml:.1f} ml ({wax_g:.1f} g) with a syringe, topping up while it shrinks; "
-            "demold when cool (Fig. 3-11 B).",
+            f"{wax_ml:.1f} ml ({wax_g:.1f} g) with a syringe, topping up while it shrinks"
+            + (
+                f"; fill each pocket only up to its face, the {wells} below the rubber's top "
+                "through their wells"
+                if wells
+                else ""
+            )
+            + "; demold when cool (Fig. 3-11 B).",
             "3.3 step 4",
         ),
         (
             (
+                "Shave the pour flat (under 0.2 mm) off the crown of the wax core(s). "
+                if shaved
+                else ""
+            )
+            + (
                 "Lay the wax core(s) with their rods into one mold half and fit the "
                 + ", ".join(n for n, _, _, _ in pieces)
                 + ";"

@@ -226,6 +226,7 @@ def make(
             2,
             CAST_STAGE,
             "stiffer inner layer into the space the sleeve left, around the core feature (step 8)",
+            removed=("centre-sleeve",),
         ),
         Pour(
             "endplates",

@@ -1,4 +1,5 @@
-"""Verification of a mold set: the seven checks of issue 3, run on every export.
+"""Verification of a mold set: the seven checks of issue 3 and the pour-access check, run on
+every export.
 
 1. ``closed-manifold``: every part is a closed, oriented manifold (also as an STL).
 2. ``no-intrusion``: no part of the cast stage intrudes into the cast (< 0.1 % of its volume).
@@ -9,6 +10,8 @@
 6. ``withdrawal``: each part leaves along its pull direction, in withdraw order, without
    colliding with the cast or the parts still in place (under 0.05 mm^3 swept through).
 7. ``bed-fit``: each part fits the printer bed in its print orientation.
+8. ``pour-access``: each connected region of each pour opens to the air at its top through at
+   least a 1 mm opening past the parts in place during that pour (:mod:`fabkit.molds.openings`).
 
 Draft on sliding faces is reported as structured warnings (the cast geometry is the design, so
 its vertical walls cannot be tapered by the mold; the warning tells the user where demolding
@@ -29,6 +32,7 @@ from fabkit.errors import GeometryError
 from fabkit.solid import Solid
 
 from .base import CAST_STAGE, MoldPart, MoldSet, box_corners
+from .openings import MIN_POUR_OPENING_MM, admits_opening, opens_to_air
 
 #: Check limits (issue 3).
 INTRUSION_LIMIT = 1e-3  # fraction of the cast volume
@@ -72,6 +76,7 @@ CHECK_NAMES = (
     "no-overlap",
     "withdrawal",
     "bed-fit",
+    "pour-access",
 )
 
 
@@ -82,6 +87,9 @@ REMEDIES = {
     "withdrawal": "a part is locked in: an opening of the design that it does not declare as a "
     "Bore (a pin would form it), or an undercut along the part's pull direction",
     "closed-manifold": "a generated solid is broken: please report the design (fabkit --debug)",
+    "pour-access": "a poured region cannot be filled: one 'too narrow' is a chamber under "
+    "1 mm wide where it faces up in its mold (thicken it); one 'covered' lies under a part of "
+    "its mold, which the process laid out wrongly: please report the design (fabkit --debug)",
 }
 
 
@@ -401,6 +409,37 @@ def check_bed(ms: MoldSet) -> CheckResult:
     return CheckResult("bed-fit", ok, worst, BED_LIMIT, None if ok else who, msg)
 
 
+def check_pour_access(ms: MoldSet, parts: dict[str, Solid]) -> CheckResult:
+    """Every connected region of every pour opens to the air at its top through an opening of
+    at least ``MIN_POUR_OPENING_MM`` past the parts in place during that pour
+    (:func:`fabkit.molds.openings.opens_to_air`): a region sealed under a part, or whose top
+    is a point or a line, cannot be filled. Mold sets read back from files carry no pours."""
+    sealed, regions = [], 0
+    for pour in ms.pours:
+        present = [parts[p.name] for p in ms.stage_parts(pour.stage) if p.name not in pour.removed]
+        roof = max([float(pour.solid.bounds[1][2])] + [float(s.bounds[1][2]) for s in present])
+        for piece in pour.solid.components():
+            if piece.volume <= 0:
+                continue  # a void inside a region (an insert), not a region
+            regions += 1
+            if opens_to_air(piece, present, roof + 1.0):
+                continue
+            why = "covered" if admits_opening(piece) else "too narrow"
+            top = piece.bounds[1][2]
+            sealed.append(f"{pour.name} ({piece.volume:.1f} mm^3, top at z = {top:.2f} mm, {why})")
+    if not ms.pours:
+        message = "no pours to check (a mold set read from files)"
+    elif sealed:
+        message = (
+            f"{len(sealed)} of {regions} poured regions have no {MIN_POUR_OPENING_MM:g} mm "
+            f"opening to the air at their top: {', '.join(sealed[:4])}"
+            + (" ..." if len(sealed) > 4 else "")
+        )
+    else:
+        message = f"all {regions} poured regions open to the air at their tops"
+    return CheckResult("pour-access", not sealed, float(len(sealed)), 0.0, None, message)
+
+
 def draft_warnings(ms: MoldSet, parts: dict[str, Solid]) -> list[dict[str, Any]]:
     """Per withdrawn mold part: the area of faces sliding on the cast with less than the
     wanted draft (``features.draft_angle``)."""
@@ -449,7 +488,7 @@ def _boxes_meet(a: Solid, b: Solid) -> bool:
 
 
 def verify(ms: MoldSet) -> VerificationReport:
-    """Run the seven checks (and the draft report) on ``ms``."""
+    """Run the eight checks (and the draft report) on ``ms``."""
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     parts = ms.assembled_parts()
@@ -463,6 +502,7 @@ def verify(ms: MoldSet) -> VerificationReport:
         ("no-overlap", lambda: check_overlap(ms, parts)),
         ("withdrawal", lambda: check_withdrawal(ms, parts)),
         ("bed-fit", lambda: check_bed(ms)),
+        ("pour-access", lambda: check_pour_access(ms, parts)),
     ]
     for name, run in runs:
         t = time.perf_counter()

@@ -44,7 +44,7 @@ def ms(ribbed):
     return make_mold_set(ribbed, "lamination")
 
 
-def test_default_segment_passes_all_seven_checks(ms):
+def test_default_segment_passes_every_check(ms):
     assert [c.name for c in ms.report.checks] == list(CHECK_NAMES)
     assert ms.report.passed, [c.message for c in ms.report.failures]
 

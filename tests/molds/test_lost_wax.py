@@ -24,7 +24,7 @@ def mold_set(pleated):
     return make_mold_set(pleated, "lost-wax")
 
 
-def test_default_gripper_passes_all_seven_checks(mold_set):
+def test_default_gripper_passes_every_check(mold_set):
     report = mold_set.report
     assert [c.name for c in report.checks] == list(CHECK_NAMES)
     assert report.passed, [c.message for c in report.failures]

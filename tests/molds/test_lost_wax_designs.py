@@ -1,5 +1,5 @@
 """Lost-wax mold sets of the SoFi fish tail (thesis 3.3.3.2, Fig. 3-12) and the pleated finger
-(3.6.2.1, Fig. 3-21): all seven checks, cores, pours, loose pieces and a CLI round trip."""
+(3.6.2.1, Fig. 3-21): every check, cores, pours, loose pieces and a CLI round trip."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ from fabkit.actuators import get_morphology
 from fabkit.actuators.finger import sensor_pockets
 from fabkit.cli.main import cli
 from fabkit.molds.export import make_mold_set
-from fabkit.molds.verify import CHECK_NAMES, CORE_LIMIT
+from fabkit.molds.verify import CHECK_NAMES, CORE_LIMIT, verify
 from fabkit.solid import Solid
 
 DESIGNS = ("fish_tail", "finger")
@@ -31,7 +31,7 @@ def sets():
 
 
 @pytest.mark.parametrize("name", DESIGNS)
-def test_default_design_passes_all_seven_checks(sets, name):
+def test_default_design_passes_every_check(sets, name):
     report = sets[name].report
     assert [c.name for c in report.checks] == list(CHECK_NAMES)
     assert report.passed, [c.message for c in report.failures]
@@ -165,7 +165,7 @@ def cylindrical_set():
     return make_mold_set(_build("cylindrical"), "lost-wax")
 
 
-def test_cylindrical_by_lost_wax_passes_all_seven_checks(cylindrical_set):
+def test_cylindrical_by_lost_wax_passes_every_check(cylindrical_set):
     """Its hollow core runs through the inner tube and both endplates (inserts): mold material
     left there was locked in (the top half collided after 4.9 mm, 6 % of its volume)."""
     report = cylindrical_set.report
@@ -218,9 +218,11 @@ def test_support_rods_are_the_passages_own_outline_at_any_segment_count(name):
     """A mold at 32 segments around a design made at 48: the support rods are swept from the
     passage's own section, so they do not poke into the cast (0.12-0.26 mm^3 each when they
     were cylinders rebuilt at 32)."""
+    from fabkit.solid import overlap_volume
+
     ms = make_mold_set(_build(name), "lost-wax", segments=32)
-    intrusion = ms.report.check("no-intrusion").value * ms.cast.volume
-    assert intrusion < 1e-4  # mm^3
+    rods = [p.assembled for p in ms.parts if p.name.startswith("support-rod")]
+    assert rods and all(overlap_volume(r, ms.cast) < 1e-4 for r in rods)  # mm^3
     assert ms.report.passed
 
 
@@ -289,22 +291,25 @@ def bidirectional_set():
     return make_mold_set(act, "lost-wax", segments=32)
 
 
-def test_bidirectional_pleated_rods_on_two_levels_sit_in_end_blocks(bidirectional_set):
-    """The bidirectional pleated segment's rods run one above the other (z = +-5 mm). Split
-    through one, the other's seats closed around it in one half, which could not leave
-    (withdrawal collided by 31-61 mm^3). Their ends now sit in two end blocks slid off along
-    the rods before the halves open; all seven checks pass."""
+def test_bidirectional_pleated_is_poured_on_end_so_both_sides_fill(bidirectional_set, monkeypatch):
+    """The bidirectional segment's constraint layer (made beforehand) spans the body between
+    its two sides. Poured flat, the lower side lay sealed under it: no silicone could reach it
+    (the pour-access check). Poured on end, as the fish tail is, the mold splits on the
+    layer's mid-plane and both sides fill from the top; every check passes."""
+    import fabkit.molds.lost_wax as lost_wax
+
     ms = bidirectional_set
     assert ms.report.passed, [c.message for c in ms.report.failures]
-    blocks = {p.name: p for p in ms.parts if p.name.startswith("rod-end-block")}
-    assert {n: p.pull_direction for n, p in blocks.items()} == {
-        "rod-end-block-inlet": (-1.0, 0.0, 0.0),
-        "rod-end-block-far": (1.0, 0.0, 0.0),
+    # split on the layer: each half holds one side's pleats
+    assert {p.name for p in ms.parts if p.name.startswith("outer-mold-")} == {
+        "outer-mold-agonist",
+        "outer-mold-antagonist",
     }
-    halves = [p for p in ms.parts if p.name.startswith("outer-mold-")]
-    assert max(p.withdraw_order for p in blocks.values()) < min(h.withdraw_order for h in halves)
-    rods = [p.assembled for p in ms.parts if p.name.startswith("support-rod")]
-    assert len(rods) == 2 and all((h.assembled & r).volume < 1e-6 for h in halves for r in rods)
+    act = ms.actuator
+    monkeypatch.setattr(lost_wax, "_clamped_sheet", lambda actuator: None)
+    flat = verify(lost_wax.make(act, segments=32))
+    assert not flat.check("pour-access").passed
+    assert "pleated-body" in flat.check("pour-access").message
 
 
 @pytest.mark.parametrize(
@@ -320,7 +325,8 @@ def test_bidirectional_pleated_rods_on_two_levels_sit_in_end_blocks(bidirectiona
 def test_every_wax_core_reaches_the_core_molds_top(name, kw):
     """The wax is poured into the rubber core mold from its open top: each core's far face
     must lie in that top, or the core is sealed in rubber."""
-    from fabkit.molds.lost_wax import _core_mold_layout
+    from fabkit.molds.core_layout import core_mold_layout
+    from fabkit.molds.openings import INSET_MM
 
     m = get_morphology(name)
     act = m.build(m.params_class(**kw), segments=32)
@@ -338,10 +344,14 @@ def test_every_wax_core_reaches_the_core_molds_top(name, kw):
         for p in cast
         if p.name.startswith("support-rod")
     ]
-    cores, _ = _core_mold_layout(waxes, rods, back, ms.features)
-    assert len(cores) == len(act.chambers)
-    for core in cores:
-        assert core.bounds[1][2] == pytest.approx(rubber_top, abs=1e-6)
+    moves = core_mold_layout(waxes, rods, back, ms.features)
+    assert len(moves) == len(act.chambers)
+    for (chamber, core), move in zip(waxes, moves, strict=True):
+        # (a round core's flat rises a hair over its crown: openings.INSET_MM)
+        assert core.transform(move).bounds[1][2] == pytest.approx(rubber_top, abs=INSET_MM + 1e-6)
+        # far face up: the chamber's direction turned to +z
+        up = move[:3, :3] @ ms.cast_placement[:3, :3] @ np.asarray(chamber.direction)
+        assert up == pytest.approx([0.0, 0.0, 1.0], abs=1e-9)
 
 
 def test_stacked_wax_cores_lie_side_by_side_in_the_core_mold(bidirectional_set):
@@ -450,13 +460,19 @@ def test_fish_tail_wax_holds_the_plug_bores(channel_thickness):
     """The priming plugs go in after casting, so the wax fills their bores as well as the
     chambers (thesis 4.5). The cores check compares the wax with both: it counted the bores'
     564 mm^3 as a mismatch (0.53 % at the default, 3.3 % and a failure with 0.5 mm hollow
-    sections)."""
+    sections). Slots 0.5 mm thick are too narrow to take the wax in the core mold, which the
+    pour-access check says; the cores match all the same."""
     m = get_morphology("fish_tail")
     act = m.build(m.params_class(channel_thickness=channel_thickness), segments=32)
     ms = make_mold_set(act, "lost-wax", segments=32)
     assert [name for name, _ in ms.core_spaces] == ["plug-agonist", "plug-antagonist"]
-    assert ms.report.check("cores-match-chambers").value < 1e-3
-    assert ms.report.passed, [c.message for c in ms.report.failures]
+    report = ms.report
+    if channel_thickness < 1.0:
+        assert [c.name for c in report.failures] == ["pour-access"]
+        assert "too narrow" in report.check("pour-access").message
+    else:
+        assert report.passed, [c.message for c in report.failures]
+    assert report.check("cores-match-chambers").value < 1e-3
 
 
 # Pleated designs off round numbers. Fuzz runs (random pleat counts, lengths and channel

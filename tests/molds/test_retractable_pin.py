@@ -41,8 +41,8 @@ def ms(cyl):
     return make_mold_set(cyl, "retractable-pin")
 
 
-def test_default_segment_passes_all_seven_checks(ms):
-    # the first pour's seven checks, then the same seven for each later pour's own mold
+def test_default_segment_passes_every_check(ms):
+    # the first pour's eight checks, then the same eight for each later pour's own mold
     names = [c.name for c in ms.report.checks]
     assert names[: len(CHECK_NAMES)] == list(CHECK_NAMES)
     for pour in ("inner-layer", "endplates"):
@@ -63,7 +63,7 @@ def test_the_cavity_is_the_segments_own_outline_at_any_segment_count(cyl, segmen
             assert c.value < 1e-12, (c.name, c.message)
 
 
-def test_every_pour_passes_all_seven_checks(ms):
+def test_every_pour_passes_every_check(ms):
     sets = pour_sets(ms)
     assert len(sets) == 3
     for s in sets:

@@ -1,4 +1,4 @@
-"""Each of the seven mold checks passes on the default set and fails on a broken one."""
+"""Each of the eight mold checks passes on the default set and fails on a broken one."""
 
 from __future__ import annotations
 
