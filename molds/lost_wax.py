@@ -147,9 +147,7 @@ def make(
         plugged.append(bool(mine))
         wholes.append((c, Solid.union_all([solid, *(s for _, s in mine)])))
     back = np.linalg.inv(to_pour)
-    waxes, wells, move_of, shaved = _wax_cores(
-        wholes, plugged, rods, bores, embedded, back, many, f
-    )
+    waxes, wells, move_of, shaved = _wax_cores(wholes, plugged, rods, bores, back, many, f)
     wax = Solid.union_all(w for _, _, w, *_ in waxes)
     if plugs:
         notes.append(
@@ -285,6 +283,7 @@ def make(
         sensors,
         shaved=shaved,
         wells=len(wells),
+        placed=embedded,
     )
     return MoldSet(
         design=actuator.morphology,
@@ -303,7 +302,7 @@ def make(
     )
 
 
-def _wax_cores(wholes, plugged, rods, bores, embedded, back, many, f: MoldFeatures):
+def _wax_cores(wholes, plugged, rods, bores, back, many, f: MoldFeatures):
     """The wax cores, laid out in the core mold (:mod:`fabkit.molds.core_layout`) with the
     flats and wells their pours need. Returns ``(waxes, wells, moves, shaved)``: per core
     ``(name, chamber, core in the pour frame, with a plug bore, core as poured in the core

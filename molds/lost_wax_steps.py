@@ -132,6 +132,17 @@ def _closing_pour(layers, inserts) -> list[int]:
     return out
 
 
+def _placing_pour(layers, parts) -> list[int]:
+    """For each embedded part, the pour before which it is placed: 0 (with the cores) when it
+    reaches under the first pour's top, else the first later pour that reaches it."""
+    top = max(float(s.bounds[1][2]) for _, s in layers[0])
+    later = _closing_pour(layers, [(p, s) for p, s in parts])
+    return [
+        0 if float(s.bounds[0][2]) < top - 1e-6 else k
+        for (_, s), k in zip(parts, later, strict=True)
+    ]
+
+
 def _steps(
     actuator,
     layers,
@@ -145,10 +156,13 @@ def _steps(
     *,
     shaved=False,
     wells=0,
+    placed=(),
 ) -> list[Step]:
     """Process 3.3 steps 1-13 with this design's materials and quantities (``wax`` as poured).
     ``shaved``: a core has a pour flat to shave off first; ``wells`` counts the pockets
-    filled through a well in the rubber (core_layout)."""
+    filled through a well in the rubber (core_layout); ``placed`` holds the ``(part, solid)``
+    that stay embedded (films, layers made beforehand, inlets): laid in with the cores, or on
+    the cured layer under a later pour (:func:`_placing_pour`)."""
     bw = get_material(WAX)
     cm = get_material(CORE_MOLD_MATERIAL)
     wax_ml = mm3_to_ml(wax.volume)
@@ -162,6 +176,8 @@ def _steps(
     body = layers[0]
     body_mat = get_material(body[0][0].material)
     body_ml = mm3_to_ml(sum(s.volume for _, s in body))
+    placing = _placing_pour(layers, placed)
+    with_cores = [p.name for (p, _), k in zip(placed, placing, strict=True) if k == 0]
     steps = [
         (f"Mix and degas {cm.name} for the rubber core mold.", "3.3 step 1"),
         (
@@ -190,12 +206,12 @@ def _steps(
                 if shaved
                 else ""
             )
+            + "Lay the wax core(s) with their rods"
+            + (f" and the {', '.join(with_cores)}" if with_cores else "")
             + (
-                "Lay the wax core(s) with their rods into one mold half and fit the "
-                + ", ".join(n for n, _, _, _ in pieces)
-                + ";"
+                " into one mold half and fit the " + ", ".join(n for n, _, _, _ in pieces) + ";"
                 if pieces
-                else "Lay the wax core(s) with their rods into the core seats of one mold half,"
+                else " into the core seats of one mold half,"
             )
             + f" close the other half (split at z = {z_split:.2f} mm) on the alignment keys and "
             "clamp the ears with screws (Fig. 3-11 C, 3-12 C).",
@@ -209,9 +225,11 @@ def _steps(
         m = get_material(layer[0][0].material)
         ml = mm3_to_ml(sum(s.volume for _, s in layer))
         glued = [p.name for (p, _), c in zip(sensors, closes, strict=True) if c == k]
+        laid = [p.name for (p, _), c in zip(placed, placing, strict=True) if c == k]
         steps.append(
             (
-                (
+                (f"Lay the {', '.join(laid)} on the cured layer. " if laid else "")
+                + (
                     f"Glue the {' and '.join(glued)} into "
                     f"{'their pockets' if len(glued) > 1 else 'its pocket'} on the cured "
                     "layer (Fig. 3-21 d). "

@@ -690,3 +690,29 @@ def test_the_printed_core_model_is_one_closed_body_per_core(name, kw):
     assert len(bodies) == len(act.chambers)
     assert all(b.volume > 0 for b in bodies)
     assert model.stl_edge_defects() == 0
+
+
+@pytest.mark.parametrize(
+    ("name", "with_cores", "on_a_layer"),
+    [
+        ("fish_tail", ["centre-constraint", "head-constraint"], []),
+        ("finger", [], ["constraint-film"]),
+        ("cylindrical", ["inlet-agonist", "inlet-antagonist", "inner-layer"], []),
+        ("pleated", [], []),
+    ],
+)
+def test_the_steps_say_where_each_embedded_part_goes(name, with_cores, on_a_layer):
+    """A part that stays in the cast is laid in with the wax cores when the first pour reaches
+    under it (the fish tail's films, the cylindrical segment's inlets and inner layer), or on the
+    cured layer before the pour that covers it (the finger's film, Fig. 3-21 d). The steps named
+    neither."""
+    m = get_morphology(name)
+    ms = make_mold_set(m.build(m.params_class(), segments=32), "lost-wax", segments=32)
+    close = next(s.text for s in ms.steps if s.text.count("Lay the wax core"))
+    laid = " ".join(s.text for s in ms.steps if "on the cured layer" in s.text)
+    for part in with_cores:
+        assert part in close and part not in laid
+    for part in on_a_layer:
+        assert f"Lay the {part} on the cured layer" in laid and part not in close
+    if not with_cores:
+        assert "Lay the wax core(s) with their rods into" in close
