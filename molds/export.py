@@ -63,7 +63,8 @@ def verify_pours(ms: MoldSet, proc) -> VerificationReport:
     checks, warnings = list(report.checks), list(report.warnings)
     for sub in later(ms)[1:]:
         sub_report = verify(sub)
-        label = sub.pours[0].name if sub.pours else "pour"
+        # a later pour's name, or the mold's (a tray of several parts)
+        label = sub.pours[0].name if len(sub.pours) == 1 else sub.parts[0].name
         checks += [replace(c, name=f"{label}:{c.name}") for c in sub_report.checks]
         warnings += list(sub_report.warnings)
     return VerificationReport(tuple(checks), tuple(warnings), report.timings_s)

@@ -28,7 +28,7 @@ before the second pour, Fig. 3-21 d).
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -56,6 +56,7 @@ from .lost_wax_steps import (
     _steps,
 )
 from .support_rods import AXIS_OFFSET_TOL_MM, blind_rod, grown_rod, support_rod
+from .trays import TRAY_STAGE, castable, top_face, trays_for
 
 log = logging.getLogger(__name__)
 
@@ -220,8 +221,14 @@ def make(
         f,
     )
     parts.extend(core_parts)
+    # the cast parts it embeds are made beforehand in a tray (molds.trays)
+    trays = trays_for([(p, s) for p, s in embedded if castable(p.material)], f, PRINT_MATERIAL)
+    parts.extend(trays.parts)
+    if trays.untrayed:
+        notes.append(f"made beforehand without a tray (not a prism): {', '.join(trays.untrayed)}")
     wax_poured = Solid.union_all(poured for *_, poured, _ in waxes)
     pours = [
+        *trays.pours,
         core_pour,
         Pour(
             "wax-core",
@@ -284,6 +291,7 @@ def make(
         shaved=shaved,
         wells=len(wells),
         placed=embedded,
+        premade=trays.pours,
     )
     return MoldSet(
         design=actuator.morphology,
@@ -331,6 +339,27 @@ def _wax_cores(wholes, plugged, rods, bores, back, many, f: MoldFeatures):
         waxes.append((name, c, core, with_plug, poured, whole_cm))
     move_of = {c.name: m for (c, _), m in zip(wholes, moves, strict=True)}
     return waxes, wells, move_of, any(flats_by_core)
+
+
+def pour_sets(ms: MoldSet) -> tuple[MoldSet, ...]:
+    """The mold set and, when parts are made beforehand, their tray as a mold set of its own
+    (verified by :func:`fabkit.molds.export.make_mold_set` as ``PART:CHECK``)."""
+    trays = ms.stage_parts(TRAY_STAGE)
+    if not trays:
+        return (ms,)
+    pours = tuple(replace(p, stage=CAST_STAGE) for p in ms.pours if p.stage == TRAY_STAGE)
+    tray_set = replace(
+        ms,
+        parts=tuple(replace(p, stage=CAST_STAGE) for p in trays),
+        cast=Solid.union_all(p.solid for p in pours),
+        cast_placement=np.eye(4),
+        chambers=(),
+        pours=pours,
+        open_faces=tuple(top_face(f"{p.name}-surface", p.solid) for p in pours),
+        report=None,
+        core_spaces=(),
+    )
+    return ms, tray_set
 
 
 class _Order:

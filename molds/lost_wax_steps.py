@@ -143,6 +143,27 @@ def _placing_pour(layers, parts) -> list[int]:
     ]
 
 
+def _premade_steps(premade) -> list[tuple[str, str]]:
+    """The tray pours first, one step per material (the parts made beforehand)."""
+    if not premade:
+        return []
+    steps = [("Print the premade-tray.", "made beforehand")]
+    for material in dict.fromkeys(q.material for q in premade):
+        mine = [q for q in premade if q.material == material]
+        into = ", ".join(
+            f"{mm3_to_ml(q.volume_mm3):.1f} ml into the pocket of the {q.name}" for q in mine
+        )
+        them = "them" if len(mine) > 1 else "it"
+        steps.append(
+            (
+                f"Mix and degas {get_material(material).name}; pour {into}; let {them} cure "
+                f"and demold {them} (made beforehand: laid in with the cores later).",
+                "made beforehand",
+            )
+        )
+    return steps
+
+
 def _steps(
     actuator,
     layers,
@@ -157,12 +178,14 @@ def _steps(
     shaved=False,
     wells=0,
     placed=(),
+    premade=(),
 ) -> list[Step]:
     """Process 3.3 steps 1-13 with this design's materials and quantities (``wax`` as poured).
     ``shaved``: a core has a pour flat to shave off first; ``wells`` counts the pockets
     filled through a well in the rubber (core_layout); ``placed`` holds the ``(part, solid)``
     that stay embedded (films, layers made beforehand, inlets): laid in with the cores, or on
-    the cured layer under a later pour (:func:`_placing_pour`)."""
+    the cured layer under a later pour (:func:`_placing_pour`); ``premade`` the pours of the
+    parts made beforehand in the tray (molds.trays)."""
     bw = get_material(WAX)
     cm = get_material(CORE_MOLD_MATERIAL)
     wax_ml = mm3_to_ml(wax.volume)
@@ -179,6 +202,7 @@ def _steps(
     placing = _placing_pour(layers, placed)
     with_cores = [p.name for (p, _), k in zip(placed, placing, strict=True) if k == 0]
     steps = [
+        *_premade_steps(premade),
         (f"Mix and degas {cm.name} for the rubber core mold.", "3.3 step 1"),
         (
             f"Print the core model, box and lid; pour {mm3_to_ml(core_pour.volume_mm3):.1f} ml "
