@@ -31,7 +31,7 @@ from fabkit.solid import DEFAULT_SEGMENTS, Solid
 from fabkit.units import mm3_to_ml
 
 from . import check_morphology
-from .base import CAST_STAGE, MoldPart, MoldSet, OpenFace, Pour, Step
+from .base import CAST_STAGE, MoldPart, MoldSet, Pour, Step
 from .features import (
     EMBED_MM,
     MoldFeatures,
@@ -41,6 +41,7 @@ from .features import (
     key_solids,
     split_at,
 )
+from .trays import top_face
 
 log = logging.getLogger(__name__)
 
@@ -57,9 +58,6 @@ ENDPLATE_STAGE = "endplate-mold"
 
 #: Bench gap between the two endplate pockets (mm); any positive gap keeps them apart.
 LAYOUT_GAP_MM = 10.0
-
-#: Pour surface band: cast-surface points this close below the top are on the open face.
-OPEN_FACE_BAND_MM = 1e-3
 
 
 def to_pour_frame(actuator: Actuator) -> np.ndarray:
@@ -246,7 +244,7 @@ def make(
         cast_placement=to_pour,
         chambers=tuple((c.name, placed(c.solid)) for c in actuator.chambers),
         pours=pours,
-        open_faces=(_top_face("pour-surface", outer_cast),),
+        open_faces=(top_face("pour-surface", outer_cast),),
         steps=tuple(_steps(actuator, pours, f)),
         features=f,
         notes=(
@@ -287,7 +285,7 @@ def pour_sets(ms: MoldSet) -> tuple[MoldSet, ...]:
         cast=inner.solid,
         chambers=(),
         pours=(inner,),
-        open_faces=(_top_face("pour-surface", inner.solid),),
+        open_faces=(top_face("pour-surface", inner.solid),),
         report=None,
     )
     trays = tuple(dataclasses.replace(p, stage=CAST_STAGE) for p in ms.stage_parts(ENDPLATE_STAGE))
@@ -298,7 +296,7 @@ def pour_sets(ms: MoldSet) -> tuple[MoldSet, ...]:
         cast_placement=np.eye(4),
         chambers=(),
         pours=(dataclasses.replace(plates, stage=CAST_STAGE),),
-        open_faces=(_top_face("pour-surface", plates.solid),),
+        open_faces=(top_face("pour-surface", plates.solid),),
         report=None,
     )
     return ms, second, third
@@ -317,16 +315,6 @@ def _endplate_layout(actuator: Actuator, f: MoldFeatures) -> dict[str, np.ndarra
         )  # fmt: skip
         out[q.name] = mat
     return out
-
-
-def _top_face(name: str, solid: Solid) -> OpenFace:
-    lo, hi = solid.bounds
-    return OpenFace(
-        name,
-        "pour",
-        (float(lo[0] - 1), float(lo[1] - 1), float(hi[2] - OPEN_FACE_BAND_MM)),
-        (float(hi[0] + 1), float(hi[1] + 1), float(hi[2] + 1)),
-    )
 
 
 def _steps(actuator: Actuator, pours, f: MoldFeatures) -> list[Step]:
