@@ -31,7 +31,7 @@ from fabkit.meshio import (
 from fabkit.solid import Solid
 
 from . import get_process
-from .base import MoldPart, MoldSet, OpenFace
+from .base import CAST_STAGE, MoldPart, MoldSet, OpenFace, Pour
 from .features import MoldFeatures
 from .verify import VerificationReport, verify
 
@@ -122,6 +122,12 @@ def package_files(ms: MoldSet) -> tuple[dict[str, bytes], dict[str, Any]]:
         fname = f"core_spaces/{name}.stl"
         files[fname] = export_bytes(solid.transform(back).for_stl().to_trimesh(), "stl")
         core_spaces.append({"name": name, "file": fname, "sha256": sha256_hex(files[fname])})
+    pours = []
+    for p in sorted(ms.pours, key=lambda q: q.order):
+        # each pour's region, in its stage's assembled frame: `mold check` re-runs pour access
+        fname = f"pours/{p.order:02d}-{p.name}.stl"
+        files[fname] = export_bytes(p.solid.for_stl().to_trimesh(), "stl")
+        pours.append(p.to_dict() | {"file": fname, "sha256": sha256_hex(files[fname])})
     features = ms.features.to_dict() if isinstance(ms.features, MoldFeatures) else {}
     report = ms.report.to_dict()
     manifest = {
@@ -140,7 +146,7 @@ def package_files(ms: MoldSet) -> tuple[dict[str, bytes], dict[str, Any]]:
         "chambers": chambers,
         "core_spaces": core_spaces,
         "open_faces": [f.to_dict() for f in ms.open_faces],
-        "pours": [p.to_dict() for p in sorted(ms.pours, key=lambda q: q.order)],
+        "pours": pours,
         "steps": [s.to_dict() for s in ms.steps],
         "checks": {
             k: {"passed": v["passed"], "value": v["value"], "limit": v["limit"]}
@@ -233,6 +239,19 @@ def load_mold_set(directory: str | Path) -> tuple[MoldSet, list[dict[str, Any]]]
         OpenFace(f["name"], f["kind"], tuple(f["lo"]), tuple(f["hi"]))
         for f in manifest.get("open_faces", [])
     )
+    pours = tuple(
+        Pour(
+            e["name"],
+            e["material"],
+            load(e),
+            int(e["order"]),
+            e.get("stage", CAST_STAGE),
+            e.get("notes", ""),
+            tuple(e.get("removed", ())),
+        )
+        for e in manifest.get("pours", [])
+        if "file" in e  # sets written before the pours were
+    )
     feats = manifest.get("features") or {}
     features = MoldFeatures.from_mapping(feats) if feats else SimpleNamespace(clearance=0.0)
     ms = MoldSet(
@@ -244,7 +263,7 @@ def load_mold_set(directory: str | Path) -> tuple[MoldSet, list[dict[str, Any]]]
         cast_placement=place,
         chambers=chambers,
         core_spaces=core_spaces,
-        pours=(),
+        pours=pours,
         open_faces=faces,
         features=features,
     )

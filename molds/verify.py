@@ -413,7 +413,7 @@ def check_pour_access(ms: MoldSet, parts: dict[str, Solid]) -> CheckResult:
     """Every connected region of every pour opens to the air at its top through an opening of
     at least ``MIN_POUR_OPENING_MM`` past the parts in place during that pour
     (:func:`fabkit.molds.openings.opens_to_air`): a region sealed under a part, or whose top
-    is a point or a line, cannot be filled. Mold sets read back from files carry no pours."""
+    is a point or a line, cannot be filled. A set read back from files has its pours (`pours/`)."""
     sealed, regions = [], 0
     for pour in ms.pours:
         present = [parts[p.name] for p in ms.stage_parts(pour.stage) if p.name not in pour.removed]
@@ -428,7 +428,7 @@ def check_pour_access(ms: MoldSet, parts: dict[str, Solid]) -> CheckResult:
             top = piece.bounds[1][2]
             sealed.append(f"{pour.name} ({piece.volume:.1f} mm^3, top at z = {top:.2f} mm, {why})")
     if not ms.pours:
-        message = "no pours to check (a mold set read from files)"
+        message = "no pours to check (a mold set written before its pours were)"
     elif sealed:
         message = (
             f"{len(sealed)} of {regions} poured regions have no {MIN_POUR_OPENING_MM:g} mm "

@@ -58,7 +58,7 @@ def test_check_fails_on_a_tampered_manifest(exported, tmp_path):
     out, manifest = exported
     broken = tmp_path / "broken"
     broken.mkdir()
-    for sub in ("parts", "chambers"):
+    for sub in ("parts", "chambers", "pours"):
         (broken / sub).mkdir()
         for f in (out / sub).iterdir():
             (broken / sub / f.name).write_bytes(f.read_bytes())

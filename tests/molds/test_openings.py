@@ -167,3 +167,25 @@ def test_default_designs_have_every_pour_open(fish):
     for ms in (fish, _lost_wax("finger"), _lost_wax("pleated")):
         check = ms.report.check("pour-access")
         assert check.passed and "regions open to the air" in check.message
+
+
+def test_pour_access_is_rechecked_from_the_written_files(tmp_path):
+    """The pours are written (``pours/``, in their stage's frame) and read back, so `fabkit
+    mold check` re-runs pour access on the files; a manifest claiming the lid stays on for the
+    wax fails it."""
+    import json
+
+    from fabkit.molds.export import export_mold_set, load_and_check
+
+    ms = _lost_wax("pleated")
+    export_mold_set(ms, tmp_path)
+    again = load_and_check(tmp_path).check("pour-access")
+    assert again.passed and again.message == ms.report.check("pour-access").message
+    manifest = json.loads((tmp_path / "manifest.json").read_text())
+    for pour in manifest["pours"]:
+        assert (tmp_path / pour["file"]).is_file()
+        if pour["name"] == "wax-core":
+            assert pour["removed"] == ["core-model", "core-mold-lid"]
+            pour["removed"] = []
+    (tmp_path / "manifest.json").write_text(json.dumps(manifest))
+    assert not load_and_check(tmp_path).check("pour-access").passed
