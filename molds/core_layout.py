@@ -9,7 +9,8 @@ level, the rubber's top.
 
 The support rod splits a core into pieces where it fills the passage between its pockets (the
 pleats, the fish tail's slots), and each piece takes its own wax. A piece whose top is a crown
-gets a flat there (:func:`fabkit.molds.openings.crown_flat`; 0.09 mm on the 2.8 mm channel). A
+gets a flat there (:func:`fabkit.molds.openings.crown_flat`; 0.09 mm on the 2.8 mm channel),
+in the core mold only: it is shaved off the wax before the core goes into the outer mold. A
 piece whose top lies below the rubber's (the fish tail's slots follow its taper) gets a well:
 the core model carries a column from that face up to the lid, so the rubber leaves it open and
 the wax is filled to the face through it.
