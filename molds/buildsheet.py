@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from fabkit import __version__
@@ -427,7 +427,8 @@ def _annotate_steps(
     step naming the material of a pour not yet mixed is its mix step (mix masses, filler, pot
     life), and a pour with no earlier mix step gets its mix where it is poured. Wax pours are
     described by the cores (volume, mass, temperatures) in the steps naming the wax. A step that
-    pours a material mixes nothing else of it."""
+    pours a material mixes nothing else of it; several pours of one unfilled material in one
+    step share one mix (the lamination's channel layers, a tray's pockets)."""
     pending = [p for p in pours if get_material(p.material).kind != "wax"]
     mixed: set[str] = set()
     out = []
@@ -447,6 +448,17 @@ def _annotate_steps(
             for p in pending
             if p.material_name in step.text and p.name not in mixed and p.material not in done
         ]
+        # several pours of one unfilled material in one step (a tray's pockets) share a mix
+        batches = {}
+        for q in poured:
+            if q.name not in mixed and q.filler is None:
+                batches.setdefault(q.material, []).append(q)
+        for batch in batches.values():
+            if len(batch) > 1:
+                numbers.append(
+                    f"{' + '.join(q.name for q in batch)}: {_mix_text(_one_mix(batch), overfill)}"
+                )
+                mixed.update(q.name for q in batch)
         for p in sorted({q.name: q for q in [*named[:1], *poured]}.values(), key=_order):
             if p.name not in mixed:
                 numbers.append(f"{p.name}: {_mix_text(p, overfill)}")
@@ -471,6 +483,18 @@ def _annotate_steps(
                 )
         out.append(SheetStep(step.number, step.text, step.section, tuple(numbers)))
     return tuple(out)
+
+
+def _one_mix(batch: list[PourSheet]) -> PourSheet:
+    """The pours of ``batch`` (one unfilled material) as one mix: masses summed."""
+    return replace(
+        batch[0],
+        name=" + ".join(q.name for q in batch),
+        volume_ml=sum(q.volume_ml for q in batch),
+        mass_g=sum(q.mass_g for q in batch),
+        mix_total_g=sum(q.mix_total_g for q in batch),
+        mix_g=tuple(sum(parts) for parts in zip(*(q.mix_g for q in batch), strict=True)),
+    )
 
 
 def _order(p: PourSheet) -> tuple[int, str]:

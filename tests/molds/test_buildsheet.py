@@ -235,7 +235,24 @@ def test_each_pour_is_mixed_then_poured_once(morphology, process):
     for p in sheet.pours:
         if get_material(p.material).kind == "wax":
             continue
-        mixes = [s.number for s in sheet.steps for n in s.numbers if n.startswith(f"{p.name}: w")]
+        # a mix line names the pour, alone or among those it is mixed with ("a + b: weigh")
+        mixes = [
+            s.number
+            for s in sheet.steps
+            for n in s.numbers
+            if p.name in n.split(": ")[0].split(" + ") and n.split(": ")[1].startswith("w")
+        ]
         pours = [s.number for s in sheet.steps for n in s.numbers if n.startswith(f"{p.name}: p")]
         assert len(mixes) == 1 and len(pours) == 1, (p.name, mixes, pours)
         assert mixes[0] <= pours[0]
+
+
+def test_pours_of_one_material_in_one_step_share_a_mix():
+    """The lamination's two channel layers are poured in one step: one mix of both (13.2 g),
+    not two of 6.6 g each; the cylindrical segment's tray pockets (lost wax) likewise."""
+    m = get_morphology("ribbed")
+    sheet = make_build_sheet(get_process("lamination").make(m.build(m.params_class())))
+    by_name = {p.name: p for p in sheet.pours}
+    (line,) = [n for s in sheet.steps for n in s.numbers if n.startswith("channel-layer-top + ")]
+    both = by_name["channel-layer-top"].mix_total_g + by_name["channel-layer-bottom"].mix_total_g
+    assert f"{both:.1f} g in all" in line
