@@ -1,5 +1,5 @@
-"""Verification of a mold set: the seven checks of issue 3 and the pour-access check, run on
-every export.
+"""Verification of a mold set: the seven checks of issue 3 and the two pour checks (access,
+trapped air), run on every export.
 
 1. ``closed-manifold``: every part is a closed, oriented manifold (also as an STL).
 2. ``no-intrusion``: no part of the cast stage intrudes into the cast (< 0.1 % of its volume).
@@ -12,6 +12,9 @@ every export.
 7. ``bed-fit``: each part fits the printer bed in its print orientation.
 8. ``pour-access``: each connected region of each pour opens to the air at its top through at
    least a 1 mm opening past the parts in place during that pour (:mod:`fabkit.molds.openings`).
+9. ``trapped-air``: filled from the bottom up while its air leaves through its top, no pour
+   seals off a bubble of 1 mm^3 or more under a ceiling of its mold
+   (:mod:`fabkit.molds.trapped_air`).
 
 Draft on sliding faces is reported as structured warnings (the cast geometry is the design, so
 its vertical walls cannot be tapered by the mold; the warning tells the user where demolding
@@ -33,6 +36,7 @@ from fabkit.solid import Solid
 
 from .base import CAST_STAGE, MoldPart, MoldSet, box_corners
 from .openings import MIN_POUR_OPENING_MM, admits_opening, opens_to_air
+from .trapped_air import MIN_POCKET_MM3, air_pockets
 
 #: Check limits (issue 3).
 INTRUSION_LIMIT = 1e-3  # fraction of the cast volume
@@ -77,6 +81,7 @@ CHECK_NAMES = (
     "withdrawal",
     "bed-fit",
     "pour-access",
+    "trapped-air",
 )
 
 
@@ -87,6 +92,9 @@ REMEDIES = {
     "withdrawal": "a part is locked in: an opening of the design that it does not declare as a "
     "Bore (a pin would form it), or an undercut along the part's pull direction",
     "closed-manifold": "a generated solid is broken: please report the design (fabkit --debug)",
+    "trapped-air": "a pour would seal a bubble under a ceiling of its mold (a dome, a gap that "
+    "opens downward), which the process laid out wrongly: please report the design "
+    "(fabkit --debug)",
     "pour-access": "a poured region cannot be filled: one 'too narrow' is a chamber under "
     "1 mm wide where it faces up in its mold (thicken it); one 'covered' lies under a part of "
     "its mold, which the process laid out wrongly: please report the design (fabkit --debug)",
@@ -440,6 +448,34 @@ def check_pour_access(ms: MoldSet, parts: dict[str, Solid]) -> CheckResult:
     return CheckResult("pour-access", not sealed, float(len(sealed)), 0.0, None, message)
 
 
+def check_trapped_air(ms: MoldSet) -> CheckResult:
+    """No pour traps air: each region filled hydrostatically through its top
+    (:func:`fabkit.molds.trapped_air.air_pockets`) leaves no bubble of ``MIN_POCKET_MM3`` or
+    more. ``value`` is the largest bubble (mm^3)."""
+    found = [(pocket, pour.name) for pour in ms.pours for pocket in air_pockets(pour.solid)]
+    worst = max(found, key=lambda f: f[0].volume_mm3, default=None)
+    if not ms.pours:
+        message = "no pours to check (a mold set written before its pours were)"
+    elif worst is None:
+        message = f"no pour traps a bubble of {MIN_POCKET_MM3:g} mm^3 or more"
+    else:
+        pocket, name = worst
+        x, y, z = pocket.top_mm
+        message = (
+            f"{len(found)} trapped bubble(s); the largest, {pocket.volume_mm3:.1f} mm^3 in {name}, "
+            f"{pocket.height_mm:.1f} mm tall under a ceiling at ({x:.1f}, {y:.1f}, {z:.1f}) mm"
+        )
+    value = 0.0 if worst is None else worst[0].volume_mm3
+    return CheckResult(
+        "trapped-air",
+        worst is None,
+        value,
+        MIN_POCKET_MM3,
+        None if worst is None else worst[1],
+        message,
+    )
+
+
 def draft_warnings(ms: MoldSet, parts: dict[str, Solid]) -> list[dict[str, Any]]:
     """Per withdrawn mold part: the area of faces sliding on the cast with less than the
     wanted draft (``features.draft_angle``)."""
@@ -488,7 +524,7 @@ def _boxes_meet(a: Solid, b: Solid) -> bool:
 
 
 def verify(ms: MoldSet) -> VerificationReport:
-    """Run the eight checks (and the draft report) on ``ms``."""
+    """Run the nine checks (and the draft report) on ``ms``."""
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     parts = ms.assembled_parts()
@@ -503,6 +539,7 @@ def verify(ms: MoldSet) -> VerificationReport:
         ("withdrawal", lambda: check_withdrawal(ms, parts)),
         ("bed-fit", lambda: check_bed(ms)),
         ("pour-access", lambda: check_pour_access(ms, parts)),
+        ("trapped-air", lambda: check_trapped_air(ms)),
     ]
     for name, run in runs:
         t = time.perf_counter()
