@@ -122,15 +122,20 @@ class CheckResult:
     limit: float
     part: str | None = None
     message: str = ""
+    #: what a failing check found, one record each (the sealed regions, the trapped bubbles)
+    details: tuple[dict[str, Any], ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        out = {
             "passed": self.passed,
             "value": self.value,
             "limit": self.limit,
             "part": self.part,
             "message": self.message,
         }
+        if self.details:
+            out["details"] = list(self.details)
+        return out
 
 
 @dataclass(frozen=True)
@@ -422,7 +427,7 @@ def check_pour_access(ms: MoldSet, parts: dict[str, Solid]) -> CheckResult:
     at least ``MIN_POUR_OPENING_MM`` past the parts in place during that pour
     (:func:`fabkit.molds.openings.opens_to_air`): a region sealed under a part, or whose top
     is a point or a line, cannot be filled. A set read back from files has its pours (`pours/`)."""
-    sealed, regions = [], 0
+    sealed, found, regions = [], [], 0
     for pour in ms.pours:
         present = [parts[p.name] for p in ms.stage_parts(pour.stage) if p.name not in pour.removed]
         roof = max([float(pour.solid.bounds[1][2])] + [float(s.bounds[1][2]) for s in present])
@@ -433,8 +438,11 @@ def check_pour_access(ms: MoldSet, parts: dict[str, Solid]) -> CheckResult:
             if opens_to_air(piece, present, roof + 1.0):
                 continue
             why = "covered" if admits_opening(piece) else "too narrow"
-            top = piece.bounds[1][2]
+            top = float(piece.bounds[1][2])
             sealed.append(f"{pour.name} ({piece.volume:.1f} mm^3, top at z = {top:.2f} mm, {why})")
+            found.append(
+                {"pour": pour.name, "volume_mm3": piece.volume, "top_z_mm": top, "reason": why}
+            )
     if not ms.pours:
         message = "no pours to check (a mold set written before its pours were)"
     elif sealed:
@@ -445,7 +453,9 @@ def check_pour_access(ms: MoldSet, parts: dict[str, Solid]) -> CheckResult:
         )
     else:
         message = f"all {regions} poured regions open to the air at their tops"
-    return CheckResult("pour-access", not sealed, float(len(sealed)), 0.0, None, message)
+    return CheckResult(
+        "pour-access", not sealed, float(len(sealed)), 0.0, None, message, tuple(found)
+    )
 
 
 def check_trapped_air(ms: MoldSet) -> CheckResult:
@@ -466,6 +476,15 @@ def check_trapped_air(ms: MoldSet) -> CheckResult:
             f"{pocket.height_mm:.1f} mm tall under a ceiling at ({x:.1f}, {y:.1f}, {z:.1f}) mm"
         )
     value = 0.0 if worst is None else worst[0].volume_mm3
+    details = tuple(
+        {
+            "pour": name,
+            "volume_mm3": pocket.volume_mm3,
+            "top_mm": list(pocket.top_mm),
+            "height_mm": pocket.height_mm,
+        }
+        for pocket, name in found
+    )
     return CheckResult(
         "trapped-air",
         worst is None,
@@ -473,6 +492,7 @@ def check_trapped_air(ms: MoldSet) -> CheckResult:
         MIN_POCKET_MM3,
         None if worst is None else worst[1],
         message,
+        details,
     )
 
 

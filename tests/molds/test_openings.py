@@ -129,6 +129,9 @@ def test_pour_access_finds_the_wax_sealed_without_the_wells(fish, monkeypatch):
     sealed = check_pour_access(ms, ms.assembled_parts())
     assert not sealed.passed
     assert "covered" in sealed.message and "wax-core" in sealed.message
+    details = sealed.to_dict()["details"]
+    assert len(details) == sealed.value and {d["reason"] for d in details} == {"covered"}
+    assert all(d["pour"] == "wax-core" and d["volume_mm3"] > 0 for d in details)
 
 
 def test_pour_access_sees_the_lid_if_it_stayed_on(monkeypatch):

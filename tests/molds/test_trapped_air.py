@@ -141,6 +141,7 @@ def pleated():
 def test_default_designs_trap_no_air(pleated):
     check = pleated.report.check("trapped-air")
     assert check.passed and check.value == 0.0 and "no pour traps" in check.message
+    assert "details" not in check.to_dict()
 
 
 def test_a_pour_with_a_dome_fails_the_check_and_the_report_says_where(pleated):
@@ -153,6 +154,9 @@ def test_a_pour_with_a_dome_fails_the_check_and_the_report_says_where(pleated):
     assert not check.passed and check.part == "constraint-layer"
     assert check.value == pytest.approx(108.0)
     assert "108.0 mm^3 in constraint-layer" in check.message
+    (bubble,) = check.to_dict()["details"]  # for machines: where each bubble is
+    assert bubble["pour"] == "constraint-layer" and bubble["volume_mm3"] == pytest.approx(108.0)
+    assert 10 < bubble["top_mm"][0] < 16 and bubble["height_mm"] == pytest.approx(3.0)
     report = verify(ms)
     with pytest.raises(MoldCheckError) as err:
         report.raise_for_failures("pleated")
