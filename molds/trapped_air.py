@@ -97,7 +97,6 @@ def rasterize(solid: Solid, pitch: float = VOXEL_MM) -> tuple[np.ndarray, np.nda
     return grid, origin
 
 
-_SQUARE = np.ones((3, 3), bool)  # 8-connected within a layer
 _CUBE = np.ones((3, 3, 3), bool)  # 26-connected: a diagonal step is a way out for air
 
 
@@ -188,7 +187,7 @@ def air_pockets(
         found = _pockets(piece, fine, min_volume_mm3)
         while (
             found
-            and fine > pitch / _FINEST
+            and fine / 2 >= pitch / _FINEST
             and np.prod(piece.extents / fine * 2 + 1) <= _FINE_VOXELS
         ):
             fine /= 2
@@ -204,9 +203,12 @@ def _pockets(piece: Solid, pitch: float, min_volume_mm3: float) -> list[AirPocke
     if count == 0:
         return []
     sizes = ndimage.sum_labels(trapped, labels, index=np.arange(1, count + 1))
+    boxes = ndimage.find_objects(labels)
     out = []
     for lab in np.nonzero(sizes * pitch**3 >= min_volume_mm3)[0] + 1:
-        k, j, i = np.nonzero(labels == lab)
+        box = boxes[lab - 1]
+        k, j, i = np.nonzero(labels[box] == lab)
+        k, j, i = k + box[0].start, j + box[1].start, i + box[2].start
         high = int(np.argmax(k))
         top = origin + pitch * np.array([i[high], j[high], k[high]], float)
         out.append(

@@ -461,7 +461,8 @@ def check_pour_access(ms: MoldSet, parts: dict[str, Solid]) -> CheckResult:
 def check_trapped_air(ms: MoldSet) -> CheckResult:
     """No pour traps air: each region filled hydrostatically through its top
     (:func:`fabkit.molds.trapped_air.air_pockets`) leaves no bubble of ``MIN_POCKET_MM3`` or
-    more. ``value`` is the largest bubble (mm^3)."""
+    more. ``value`` is the largest bubble (mm^3); the bubbles' tops are in their pour's stage
+    frame (+z up)."""
     found = [(pocket, pour.name) for pour in ms.pours for pocket in air_pockets(pour.solid)]
     worst = max(found, key=lambda f: f[0].volume_mm3, default=None)
     if not ms.pours:
@@ -490,7 +491,7 @@ def check_trapped_air(ms: MoldSet) -> CheckResult:
         worst is None,
         value,
         MIN_POCKET_MM3,
-        None if worst is None else worst[1],
+        None,  # a pour, not a part: named in the message and the details
         message,
         details,
     )

@@ -151,7 +151,7 @@ def test_a_pour_with_a_dome_fails_the_check_and_the_report_says_where(pleated):
     )
     ms = replace(pleated, pours=pours)
     check = check_trapped_air(ms)
-    assert not check.passed and check.part == "constraint-layer"
+    assert not check.passed and check.part is None  # a pour, not a part
     assert check.value == pytest.approx(108.0)
     assert "108.0 mm^3 in constraint-layer" in check.message
     (bubble,) = check.to_dict()["details"]  # for machines: where each bubble is
