@@ -442,6 +442,22 @@ def _unit(direction: Sequence[float], what: str) -> np.ndarray:
     return d
 
 
+def turn_to_z(direction: Sequence[float]) -> np.ndarray:
+    """The rotation (4x4) that turns ``direction`` to +z about ``direction x z`` (Rodrigues),
+    or a half turn about x for -z (what lies along x stays along x)."""
+    d = np.asarray(direction, float) / np.linalg.norm(direction)
+    v = np.cross(d, (0.0, 0.0, 1.0))
+    s, c = float(np.linalg.norm(v)), float(d[2])
+    turn = np.eye(4)
+    if s < 1e-12:
+        if c < 0:
+            turn[:3, :3] = np.diag([1.0, -1.0, -1.0])
+        return turn
+    vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    turn[:3, :3] = np.eye(3) + vx + vx @ vx * ((1.0 - c) / s**2)
+    return turn
+
+
 def _frame_along(d: np.ndarray) -> np.ndarray:
     """A 4x4 rotation taking unit ``d`` to +z (exact signed permutation for an axis)."""
     helper = np.zeros(3)

@@ -21,12 +21,12 @@ from __future__ import annotations
 import manifold3d as m3d
 import numpy as np
 
-from fabkit.solid import Solid
+from fabkit.solid import Solid, turn_to_z
 
 from .features import MoldFeatures
 from .openings import INSET_MM, OPENING_PROBE_MM, crown_flat
 
-__all__ = ["LEVEL_TOL_MM", "core_mold_layout", "far_face_up", "pour_openings"]
+__all__ = ["LEVEL_TOL_MM", "core_mold_layout", "pour_openings"]
 
 #: A piece's top within this of the rubber's top lies in it (mm).
 LEVEL_TOL_MM = 1e-6
@@ -39,7 +39,7 @@ def core_mold_layout(cores, rods, back: np.ndarray, f: MoldFeatures) -> list[np.
     rod_of = {cname: solid for solid, _, cname, _ in rods}
     turned, spans, tops = [], [], []
     for chamber, whole in cores:
-        t = far_face_up(chamber.direction) @ back
+        t = turn_to_z(chamber.direction) @ back
         group = [whole] + ([rod_of[chamber.name]] if chamber.name in rod_of else [])
         lows, highs = zip(*(g.transform(t).bounds for g in group), strict=True)
         turned.append(t)
@@ -54,23 +54,6 @@ def core_mold_layout(cores, rods, back: np.ndarray, f: MoldFeatures) -> list[np.
         moves.append(shift @ t)
         y_next = hi + shift[1, 3] + 2.0 * f.core_mold_wall
     return moves
-
-
-def far_face_up(direction) -> np.ndarray:
-    """The rotation (4x4) that turns ``direction`` to +z: about ``direction x z`` (Rodrigues),
-    or a half turn about x for -z (rods along x stay along x)."""
-    d = np.asarray(direction, float) / np.linalg.norm(direction)
-    turn = np.eye(4)
-    axis = np.cross(d, (0.0, 0.0, 1.0))
-    s, c = float(np.linalg.norm(axis)), float(d[2])
-    if s < 1e-12:
-        if c < 0:
-            turn[:3, :3] = np.diag([1.0, -1.0, -1.0])
-        return turn
-    k = axis / s
-    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    turn[:3, :3] = np.eye(3) + s * kx + (1.0 - c) * (kx @ kx)
-    return turn
 
 
 def pour_openings(pieces_by_core: list[list[Solid]]) -> tuple[list[list[Solid]], list[Solid]]:

@@ -17,7 +17,7 @@ import numpy as np
 
 from fabkit.errors import ValidationError
 from fabkit.params import Params, param
-from fabkit.solid import DEFAULT_SEGMENTS, Solid
+from fabkit.solid import DEFAULT_SEGMENTS, Solid, turn_to_z
 
 #: Features added to a part reach this far into it so the union fuses them (touching faces
 #: alone may leave separate shells).
@@ -299,11 +299,6 @@ def axis_cylinder(
         if abs(abs(d[k]) - 1.0) < 1e-9:
             base = start if d[k] > 0 else start + d * length
             return Solid.cylinder(radius, length, axis=name, base=base, segments=segments)
-    z = np.array([0.0, 0.0, 1.0])
-    v = np.cross(z, d)
-    c, s = float(z @ d), float(np.linalg.norm(v))
-    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-    rot = np.eye(3) + vx + vx @ vx * ((1 - c) / s**2)
-    mat = np.eye(4)
-    mat[:3, :3], mat[:3, 3] = rot, start
+    mat = turn_to_z(d).T  # +z to d
+    mat[:3, 3] = start
     return Solid.cylinder(radius, length, segments=segments).transform(mat)

@@ -32,7 +32,7 @@ import manifold3d as m3d
 import numpy as np
 
 from fabkit.errors import GeometryError
-from fabkit.solid import Solid
+from fabkit.solid import Solid, turn_to_z
 
 from .base import CAST_STAGE, MoldPart, MoldSet, box_corners
 from .openings import MIN_POUR_OPENING_MM, admits_opening, opens_to_air
@@ -388,17 +388,7 @@ def _withdraw_collision(ms, stage, part: MoldPart, parts, in_place) -> tuple[flo
 
 def _shadow_area(solid: Solid, d: np.ndarray) -> float:
     """Area of the projection of ``solid`` on the plane normal to ``d``."""
-    z = np.array([0.0, 0.0, 1.0])
-    v = np.cross(d, z)
-    s, c = float(np.linalg.norm(v)), float(d @ z)
-    if s < 1e-12:
-        rot = np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
-    else:
-        vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-        rot = np.eye(3) + vx + vx @ vx * ((1 - c) / s**2)
-    mat = np.eye(4)
-    mat[:3, :3] = rot
-    return float(solid.transform(mat).manifold.project().area())
+    return float(solid.transform(turn_to_z(d)).manifold.project().area())
 
 
 def check_bed(ms: MoldSet) -> CheckResult:

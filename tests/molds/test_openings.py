@@ -11,7 +11,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fabkit.actuators import get_morphology
-from fabkit.molds.core_layout import far_face_up
 from fabkit.molds.export import make_mold_set
 from fabkit.molds.openings import (
     INSET_MM,
@@ -21,7 +20,7 @@ from fabkit.molds.openings import (
     opens_to_air,
 )
 from fabkit.molds.verify import check_pour_access, verify
-from fabkit.solid import Solid
+from fabkit.solid import Solid, turn_to_z
 
 
 def _channel(radius: float, segments: int = 64) -> Solid:
@@ -77,8 +76,8 @@ def test_an_opening_under_a_lid_is_covered_unless_the_lid_has_a_hole():
 @given(
     v=st.tuples(*(st.floats(-1, 1) for _ in range(3))).filter(lambda v: np.linalg.norm(v) > 1e-3)
 )
-def test_far_face_up_is_a_rotation_that_turns_the_direction_up(v):
-    turn = far_face_up(v)
+def test_turn_to_z_is_a_rotation_that_turns_the_direction_up(v):
+    turn = turn_to_z(v)
     rot = turn[:3, :3]
     d = np.asarray(v) / np.linalg.norm(v)
     assert rot @ d == pytest.approx([0.0, 0.0, 1.0], abs=1e-9)
@@ -88,9 +87,7 @@ def test_far_face_up_is_a_rotation_that_turns_the_direction_up(v):
 
 
 def test_half_turn_keeps_rods_along_x():
-    assert far_face_up((0.0, 0.0, -1.0))[:3, :3] @ np.array([1.0, 0, 0]) == pytest.approx(
-        [1.0, 0, 0]
-    )
+    assert turn_to_z((0.0, 0.0, -1.0))[:3, :3] @ np.array([1.0, 0, 0]) == pytest.approx([1.0, 0, 0])
 
 
 def _lost_wax(name, **kw):
