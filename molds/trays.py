@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from fabkit.materials import get_material
-from fabkit.solid import Solid
+from fabkit.solid import Solid, turn_to_z
 
 from .base import MoldPart, OpenFace, Pour
 from .features import MoldFeatures
@@ -35,13 +35,6 @@ POCKET_GAP_MM = 2.0
 #: The pour surface of a pocket: the part's top within this (mm).
 OPEN_FACE_BAND_MM = 1e-3
 
-#: Rotations turning axis k to +z (proper rotations).
-_TO_Z = {
-    0: np.array([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]),
-    1: np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]]),
-    2: np.eye(3),
-}
-
 
 def castable(material: str) -> bool:
     """Whether ``material`` is poured (a mixed rubber) rather than bought or cut."""
@@ -52,8 +45,7 @@ def prism_turn(solid: Solid) -> np.ndarray | None:
     """The rotation (4x4) standing ``solid`` on the shortest axis along which it is a prism,
     or None when it is none."""
     for k in sorted(range(3), key=lambda i: float(solid.extents[i])):
-        turn = np.eye(4)
-        turn[:3, :3] = _TO_Z[k]
+        turn = turn_to_z(np.eye(3)[k])
         s = solid.transform(turn)
         lo, hi = s.bounds
         section = s.manifold.slice(float(lo[2] + hi[2]) / 2.0)
