@@ -149,7 +149,7 @@ def make(
         wholes.append((c, Solid.union_all([solid, *(s for _, s in mine)])))
     back = np.linalg.inv(to_pour)
     waxes, wells, move_of, shaved = _wax_cores(wholes, plugged, rods, bores, back, many, f)
-    wax = Solid.union_all(w for _, _, w, *_ in waxes)
+    wax = Solid.union_all(w.core for w in waxes)
     if plugs:
         notes.append(
             "the priming plugs are not cast in: their bores are part of the wax cores and the "
@@ -173,10 +173,10 @@ def make(
                 name, solid, "mold", PRINT_MATERIAL, pull=pull, order=order.next(), notes=note
             )
         )
-    for name, _, solid, with_plug, *_ in waxes:
-        note = "melted out (step G)" + (", with the priming-plug bore" if with_plug else "")
+    for w in waxes:
+        note = "melted out (step G)" + (", with the priming-plug bore" if w.with_plug else "")
         parts.append(
-            MoldPart.from_assembled(name, solid, "core", WAX, order=order.next(), notes=note)
+            MoldPart.from_assembled(w.name, w.core, "core", WAX, order=order.next(), notes=note)
         )
     for solid, pull, cname, _ in rods:
         side = next(c.side for c in actuator.chambers if c.name == cname)
@@ -216,7 +216,7 @@ def make(
     # size would share the passage's surface); the rubber then grips the rod by that hair
     # (plus the wells over faces below the rubber's top: core_layout)
     core_parts, core_pour = _core_mold_stage(
-        [*(whole_cm for *_, whole_cm in waxes), *wells],
+        [*(w.whole_in_core_mold for w in waxes), *wells],
         [grown_rod(r[0], -WAX_ROD_GAP_MM, segments).transform(move_of[r[2]]) for r in rods],
         f,
     )
@@ -226,7 +226,7 @@ def make(
     parts.extend(trays.parts)
     if trays.untrayed:
         notes.append(f"made beforehand without a tray (not a prism): {', '.join(trays.untrayed)}")
-    wax_poured = Solid.union_all(poured for *_, poured, _ in waxes)
+    wax_poured = Solid.union_all(w.poured for w in waxes)
     pours = [
         *trays.pours,
         core_pour,
@@ -310,13 +310,23 @@ def make(
     )
 
 
+@dataclass(frozen=True)
+class _WaxCore:
+    """One wax core: in the pour frame (``core``), as poured in the core mold (``poured``,
+    flats included) and whole there (uncut by its rod's bore: the core model's share)."""
+
+    name: str
+    core: Solid
+    with_plug: bool
+    poured: Solid
+    whole_in_core_mold: Solid
+
+
 def _wax_cores(wholes, plugged, rods, bores, back, many, f: MoldFeatures):
     """The wax cores, laid out in the core mold (:mod:`fabkit.molds.core_layout`) with the
-    flats and wells their pours need. Returns ``(waxes, wells, moves, shaved)``: per core
-    ``(name, chamber, core in the pour frame, with a plug bore, core as poured in the core
-    mold's frame, whole core there)``, the wells (core mold frame), each chamber's move into
-    the core mold by its name, and whether a core has a flat to shave off before the outer
-    mold."""
+    flats and wells their pours need. Returns ``(waxes, wells, moves, shaved)``: one
+    :class:`_WaxCore` per core, the wells (core mold frame), each chamber's move into the core
+    mold by its name, and whether a core has a flat to shave off before the outer mold."""
     moves = core_mold_layout(wholes, rods, back, f)
     cores = [whole.cut_all(bores).without_slivers() for _, whole in wholes]
     flats_by_core, wells = pour_openings(
@@ -336,7 +346,7 @@ def _wax_cores(wholes, plugged, rods, bores, back, many, f: MoldFeatures):
         if flats:
             poured = whole_cm.cut_all(b.transform(move) for b in bores).without_slivers()
         name = f"wax-core-{c.side}" if many else "wax-core"
-        waxes.append((name, c, core, with_plug, poured, whole_cm))
+        waxes.append(_WaxCore(name, core, with_plug, poured, whole_cm))
     move_of = {c.name: m for (c, _), m in zip(wholes, moves, strict=True)}
     return waxes, wells, move_of, any(flats_by_core)
 

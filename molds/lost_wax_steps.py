@@ -136,7 +136,7 @@ def _placing_pour(layers, parts) -> list[int]:
     """For each embedded part, the pour before which it is placed: 0 (with the cores) when it
     reaches under the first pour's top, else the first later pour that reaches it."""
     top = max(float(s.bounds[1][2]) for _, s in layers[0])
-    later = _closing_pour(layers, [(p, s) for p, s in parts])
+    later = _closing_pour(layers, list(parts))
     return [
         0 if float(s.bounds[0][2]) < top - 1e-6 else k
         for (_, s), k in zip(parts, later, strict=True)

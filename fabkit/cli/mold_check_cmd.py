@@ -12,7 +12,7 @@ from fabkit.cli.output import emit_json
 @click.argument("directory", type=click.Path(exists=True, file_okay=False))
 @json_option
 def check(directory: str, as_json: bool) -> None:
-    """Re-read DIR (manifest.json and STLs) and run the eight mold checks; exit 2 on failure."""
+    """Re-read DIR (manifest.json and STLs) and run the nine mold checks; exit 2 on failure."""
     from fabkit.molds.export import load_and_check
 
     report = load_and_check(directory)

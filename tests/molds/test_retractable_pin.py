@@ -42,7 +42,7 @@ def ms(cyl):
 
 
 def test_default_segment_passes_every_check(ms):
-    # the first pour's eight checks, then the same eight for each later pour's own mold
+    # the first pour's checks, then the same checks for each later pour's own mold
     names = [c.name for c in ms.report.checks]
     assert names[: len(CHECK_NAMES)] == list(CHECK_NAMES)
     for pour in ("inner-layer", "endplates"):

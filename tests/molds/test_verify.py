@@ -1,4 +1,5 @@
-"""Each of the eight mold checks passes on the default set and fails on a broken one."""
+"""The mold checks pass on the default set and each fails on a broken one (the pour checks:
+tests/molds/test_openings.py, tests/molds/test_trapped_air.py)."""
 
 from __future__ import annotations
 
