@@ -18,7 +18,7 @@ import numpy as np
 
 from fabkit.errors import GeometryError
 from fabkit.params import Params
-from fabkit.solid import Solid, min_gap
+from fabkit.solid import Solid, min_gap, unit_vector
 from fabkit.units import mm3_to_ml
 
 #: Roles a part may have.
@@ -119,9 +119,7 @@ class Bore:
     def __post_init__(self) -> None:
         if self.fit not in BORE_FITS:
             raise GeometryError(f"bore {self.name}: fit {self.fit!r} not in {BORE_FITS}")
-        d = np.asarray(self.pull, float)
-        if d.shape != (3,) or abs(float(np.linalg.norm(d)) - 1.0) > 1e-9:
-            raise GeometryError(f"bore {self.name}: pull {self.pull!r} must be a unit 3-vector")
+        d = unit_vector(self.pull, f"bore {self.name}: pull")
         # a pin leaves through the mouth: it must be one flat face normal to ``pull`` that
         # covers the bore's whole outline (a slanted or stepped mouth would hold the pin)
         mesh = self.solid.manifold.to_mesh64()
@@ -342,8 +340,8 @@ class Actuator:
                 item.solid.check(item.name)
             except GeometryError as exc:
                 problems.append(str(exc))
-            slivers = [c for c in item.solid.components() if abs(c.volume) < OVERLAP_TOL_MM3]
-            if slivers:
+            slivers = np.flatnonzero(np.abs(item.solid.shell_volumes()) < OVERLAP_TOL_MM3)
+            if len(slivers):
                 problems.append(f"{item.name} has {len(slivers)} zero-volume sliver(s)")
         for i, a in enumerate(self.parts):
             for b in self.parts[i + 1 :]:

@@ -33,6 +33,13 @@ STL_COLLAPSE_ULPS = 8
 _FLOAT32_EPS = float(np.finfo(np.float32).eps)
 
 
+#: What the kernel raises for a failed operation: manifold3d 4 raises ``ManifoldError`` where 3
+#: returned a manifold with an error status (both are turned into GeometryError here).
+_KERNEL_ERRORS: tuple[type[BaseException], ...] = tuple(
+    e for e in (getattr(m3d, "ManifoldError", None),) if e is not None
+)
+
+
 def _checked(manifold: m3d.Manifold, what: str) -> m3d.Manifold:
     status = manifold.status()
     if status != m3d.Error.NoError:
@@ -163,13 +170,12 @@ class Solid:
             hw, hh = width / 2.0, height / 2.0
             return np.array([[-hw, -hh], [hw, -hh], [hw, hh], [-hw, hh]])
         per_corner = max(2, round(segments / 4))
-        pts = []
         cx, cy = width / 2.0 - r, height / 2.0 - r
-        for k, (sx, sy) in enumerate(((1, -1), (1, 1), (-1, 1), (-1, -1))):
-            start = -np.pi / 2 + k * np.pi / 2
-            ang = start + np.linspace(0.0, np.pi / 2, per_corner + 1)
-            pts.append(np.column_stack([sx * cx + r * np.cos(ang), sy * cy + r * np.sin(ang)]))
-        outline = np.vstack(pts)
+        # one corner arc (+x +y, counter-clockwise) and its sign flips: the outline is mirror
+        # symmetric bit for bit, so a profile moved to -y is exactly the mirror of one at +y
+        ang = np.linspace(0.0, np.pi / 2, per_corner + 1)
+        arc = np.column_stack([cx + r * np.cos(ang), cy + r * np.sin(ang)])
+        outline = np.vstack([arc[::-1] * (1, -1), arc, arc[::-1] * (-1, 1), arc * (-1, -1)])
         keep = np.ones(len(outline), bool)
         keep[1:] = np.linalg.norm(np.diff(outline, axis=0), axis=1) > 1e-9
         return outline[keep]
@@ -193,7 +199,25 @@ class Solid:
         tris = np.array(faces, dtype=np.uint32, order="C", copy=True)
         mesh = m3d.Mesh(vert_properties=verts, tri_verts=tris)
         mesh.merge()
-        manifold = m3d.Manifold(mesh)
+        try:
+            manifold = m3d.Manifold(mesh)
+        except _KERNEL_ERRORS as err:  # manifold3d 4 raises where 3 set a status
+            raise GeometryError(f"{what} is not a closed solid ({err})") from None
+        status = manifold.status()
+        if status != m3d.Error.NoError:
+            raise GeometryError(f"{what} is not a closed solid ({status.name})")
+        return Solid(manifold)
+
+    @staticmethod
+    def from_arrays64(vertices: np.ndarray, faces: np.ndarray, what: str = "mesh") -> Solid:
+        """Solid from a double-precision triangle mesh whose shared vertices are shared by
+        index (as :meth:`arrays` returns them); raises GeometryError unless it is closed."""
+        verts = np.array(vertices, dtype=np.float64, order="C", copy=True)
+        tris = np.array(faces, dtype=np.uint64, order="C", copy=True)
+        try:
+            manifold = m3d.Manifold(m3d.Mesh64(vert_properties=verts, tri_verts=tris))
+        except _KERNEL_ERRORS as err:
+            raise GeometryError(f"{what} is not a closed solid ({err})") from None
         status = manifold.status()
         if status != m3d.Error.NoError:
             raise GeometryError(f"{what} is not a closed solid ({status.name})")
@@ -241,7 +265,7 @@ class Solid:
         moved, not rebuilt). Vertices within 1e-9 mm of the plane count as on it. The face
         must be the solid's end face toward ``to`` (every other vertex on the far side of the
         plane), so the moved face cannot fold through the rest."""
-        d = _unit(direction, "stretched")
+        d = unit_vector(direction, "stretched")
         span = np.asarray(self.manifold.to_mesh64().vert_properties, dtype=np.float64)[:, :3] @ d
         off = span[np.abs(span - at) > 1e-9]
         if not np.any(np.abs(span - at) <= 1e-9):
@@ -266,12 +290,12 @@ class Solid:
         """The straight prism of this solid's outline seen along unit ``direction`` (its
         projection), grown outward by ``grow`` mm (negative shrinks; mitred corners), from
         ``x . direction = start`` to ``stop``: a pin or a clearance notch for a bore."""
-        d = _unit(direction, "prism_along")
+        d = unit_vector(direction, "prism_along")
         if not stop > start:
             raise GeometryError(f"prism_along: stop {stop!r} must exceed start {start!r}")
         frame = _frame_along(d)
         seen = self.manifold.transform(frame[:3, :4]).project()
-        section = m3d.CrossSection(seen.to_polygons(), m3d.FillRule.Positive)
+        section = m3d.CrossSection(seen.to_polygons())  # the positive fill rule
         if grow:
             section = section.offset(float(grow), m3d.JoinType.Miter)
         if section.is_empty():
@@ -314,24 +338,32 @@ class Solid:
         return int(self.manifold.num_tri())
 
     def components(self) -> list[Solid]:
-        """The connected pieces of this solid."""
+        """The connected pieces of this solid, as the kernel splits it (manifold3d 4 keeps a
+        void with the piece around it; 3 returned the void as a piece of negative volume)."""
         return [Solid(p) for p in self.manifold.decompose()]
 
+    def shell_volumes(self) -> np.ndarray:
+        """Signed volume (mm^3) of each closed surface of this solid: outer surfaces positive,
+        the surfaces of voids inside negative (any kernel version)."""
+        verts, faces = self._arrays64()
+        labels = _shell_labels(len(verts), faces)
+        return _shell_volumes(verts, faces, labels)
+
     def without_slivers(self, tol: float = 1e-3) -> Solid:
-        """This solid without shells of under ``tol`` mm^3 (hairline artefacts of booleans along
-        coincident faces). Outer shells are united; inner (void) shells, which decompose with
-        negative volume, are turned outward and subtracted again."""
-        outer, voids = [], []
-        for shell in self.manifold.decompose():
-            vol = shell.volume()
-            if vol >= tol:
-                outer.append(Solid(shell))
-            elif vol <= -tol:
-                mesh = shell.to_mesh()
-                verts = np.asarray(mesh.vert_properties)[:, :3]
-                faces = np.asarray(mesh.tri_verts)[:, ::-1]
-                voids.append(Solid.from_arrays(verts, faces, "void shell"))
-        return Solid.union_all(outer).cut_all(voids)
+        """This solid without closed surfaces enclosing under ``tol`` mm^3 (hairline shells and
+        voids left by booleans along coincident faces); everything else is kept as it is."""
+        if self.is_empty:
+            return self
+        verts, faces = self._arrays64()
+        labels = _shell_labels(len(verts), faces)
+        volumes = _shell_volumes(verts, faces, labels)
+        keep = np.abs(volumes) >= tol
+        if keep.all():
+            return self
+        kept = faces[keep[labels[faces[:, 0]]]]
+        if len(kept) == 0:
+            return Solid.empty()
+        return Solid.from_arrays64(verts, kept, "solid without slivers")
 
     def for_stl(self) -> Solid:
         """This solid with its sub-micron edges collapsed, so it stays a closed manifold once
@@ -409,12 +441,41 @@ class Solid:
         faces = np.asarray(mesh.tri_verts, dtype=np.int64)
         return verts, faces
 
+    def _arrays64(self) -> tuple[np.ndarray, np.ndarray]:
+        """Like :meth:`arrays`, at the kernel's double precision (``arrays`` goes through the
+        float32 mesh)."""
+        mesh = self.manifold.to_mesh64()
+        verts = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
+        return verts, np.asarray(mesh.tri_verts, dtype=np.int64)
+
     def to_trimesh(self):
         """A ``trimesh.Trimesh`` view (``process=False``: vertices and faces kept as made)."""
         import trimesh
 
         verts, faces = self.arrays()
         return trimesh.Trimesh(vertices=verts, faces=faces, process=False)
+
+
+def _shell_labels(n_vertices: int, faces: np.ndarray) -> np.ndarray:
+    """Per vertex, the index of the closed surface (edge-connected triangles) it lies on."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    if len(faces) == 0:
+        return np.zeros(n_vertices, np.int64)
+    a, b = faces.ravel(), faces[:, [1, 2, 0]].ravel()
+    graph = coo_matrix((np.ones(len(a), np.int8), (a, b)), shape=(n_vertices, n_vertices))
+    return connected_components(graph, directed=False)[1]
+
+
+def _shell_volumes(verts: np.ndarray, faces: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """Signed enclosed volume of each surface labelled by :func:`_shell_labels` (divergence
+    theorem: the sum of v0 . (v1 x v2) / 6 over its triangles)."""
+    if len(faces) == 0:
+        return np.zeros(0)
+    v0, v1, v2 = verts[faces[:, 0]], verts[faces[:, 1]], verts[faces[:, 2]]
+    six = np.einsum("ij,ij->i", v0, np.cross(v1, v2))
+    return np.bincount(labels[faces[:, 0]], weights=six, minlength=int(labels.max()) + 1) / 6.0
 
 
 def _orient_z_to(manifold: m3d.Manifold, axis: str, cyclic: bool = False) -> m3d.Manifold:
@@ -435,7 +496,9 @@ def _orient_z_to(manifold: m3d.Manifold, axis: str, cyclic: bool = False) -> m3d
     return manifold.transform(mat)
 
 
-def _unit(direction: Sequence[float], what: str) -> np.ndarray:
+def unit_vector(direction: Sequence[float], what: str) -> np.ndarray:
+    """``direction`` as a float array, or a GeometryError naming ``what`` unless it is a unit
+    3-vector (to 1e-9)."""
     d = np.asarray(direction, float)
     if d.shape != (3,) or abs(float(np.linalg.norm(d)) - 1.0) > 1e-9:
         raise GeometryError(f"{what}: direction {tuple(d)} must be a unit 3-vector")

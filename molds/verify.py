@@ -176,14 +176,14 @@ class VerificationReport:
 
 
 def points_inside(solid: Solid, points: np.ndarray, size: float = PROBE_MM) -> np.ndarray:
-    """Boolean mask of ``points`` inside ``solid``: tiny cube probes are composed into one
+    """Boolean mask of ``points`` inside ``solid``: tiny cube probes are united into one
     manifold and intersected with the solid in one boolean; a probe is inside when any vertex
     of the intersection lies in it."""
     pts = np.asarray(points, float).reshape(-1, 3)
     if len(pts) == 0 or solid.is_empty:
         return np.zeros(len(pts), bool)
     cube = m3d.Manifold.cube((size, size, size), center=True)
-    probes = m3d.Manifold.compose([cube.translate(tuple(p)) for p in pts])
+    probes = m3d.Manifold.batch_boolean([cube.translate(tuple(p)) for p in pts], m3d.OpType.Add)
     hit = probes ^ solid.manifold
     if hit.is_empty():
         return np.zeros(len(pts), bool)

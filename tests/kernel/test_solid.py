@@ -106,6 +106,26 @@ def test_without_slivers_keeps_voids():
     assert clean.volume == pytest.approx(hollow.volume)
 
 
+def test_shell_volumes_sign_outer_surfaces_and_voids():
+    hollow = Solid.box((10, 10, 10)) - Solid.box((4, 4, 4))
+    apart = hollow + Solid.box((1, 2, 3), center=(20, 0, 0))
+    assert sorted(apart.shell_volumes()) == pytest.approx([-64.0, 6.0, 1000.0])
+    assert apart.shell_volumes().sum() == pytest.approx(apart.volume)
+
+
+def test_without_slivers_drops_hairline_shells_and_voids_only():
+    hairline = Solid.box((1e-2, 1e-2, 1e-2))  # 1e-6 mm^3
+    body = Solid.box((10, 10, 10)) - Solid.box((4, 4, 4))
+    dirty = body - hairline.translate((3.0, 3.0, 3.0)) + hairline.translate((20.0, 0.0, 0.0))
+    assert len(dirty.shell_volumes()) == 4
+    clean = dirty.without_slivers()
+    assert sorted(clean.shell_volumes()) == pytest.approx([-64.0, 1000.0])
+    # kept vertex for vertex: the rebuilt solid is the body at double precision
+    assert np.array_equal(np.sort(clean.bounds, axis=None), np.sort(body.bounds, axis=None))
+    assert clean.volume == pytest.approx(body.volume, abs=1e-9)
+    clean.check("clean")
+
+
 def test_invalid_primitives_raise():
     with pytest.raises(GeometryError):
         Solid.box((1, 0, 1))
