@@ -212,13 +212,19 @@ def write_atomic(path: str | os.PathLike[str], data: bytes, *, force: bool = Fal
     log.debug("wrote %s (%d bytes)", target, len(data))
 
 
-def _safe_name(name: str) -> str:
+def safe_name(name: str) -> str:
+    """``name`` if it is a relative path that stays inside its directory, else ExportError."""
     parts = PurePosixPath(name.replace("\\", "/")).parts
     if not name or PurePosixPath(name).is_absolute() or PureWindowsPath(name).is_absolute():
-        raise ExportError(f"output name {name!r} must be a relative path")
+        raise ExportError(f"file name {name!r} must be a relative path")
     if ".." in parts or PureWindowsPath(name).drive:
-        raise ExportError(f"output name {name!r} escapes the output directory")
+        raise ExportError(f"file name {name!r} leads out of its directory")
     return name
+
+
+#: The list of files a package wrote into its directory (JSON, one name per file), read by the
+#: next ``force`` write to remove what the new package no longer has.
+PACKAGE_INDEX = ".fabkit-files.json"
 
 
 def write_files(
@@ -227,18 +233,65 @@ def write_files(
     """Write each ``name -> bytes`` under ``directory``; return ``name -> sha256``.
 
     All names and targets are checked before anything is written, so a refusal writes nothing.
+    The names are recorded in :data:`PACKAGE_INDEX`. With ``force`` the new package replaces
+    the one there: files the earlier package's index lists and this one does not write are
+    removed after every new file is in place (a parts folder never mixes two designs). Files
+    no fabkit index lists are never touched.
     """
     root = Path(directory)
-    targets = {name: root / _safe_name(name) for name in files}
+    targets = {name: root / safe_name(name) for name in files}
     if not force:
         for target in targets.values():
             if target.exists():
                 _refuse_existing(target)
+    earlier = _read_index(root)
     hashes = {}
     for name, data in files.items():
         write_atomic(targets[name], data, force=force)
         hashes[name] = sha256_hex(data)
+    kept = set(files)
+    if force:
+        for name in sorted(earlier - kept):
+            _remove_stale(root, name)
+    else:
+        kept |= earlier  # nothing was replaced: the earlier package's files are all still there
+    index = (json.dumps(sorted(kept), indent=1) + "\n").encode()
+    write_atomic(root / PACKAGE_INDEX, index, force=True)
     return hashes
+
+
+def _read_index(root: Path) -> set[str]:
+    """The names an earlier package recorded in ``root`` (none if unreadable: then nothing is
+    removed)."""
+    try:
+        names = json.loads((root / PACKAGE_INDEX).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return set()
+    if not isinstance(names, list):
+        return set()
+    safe = set()
+    for name in names:
+        if not isinstance(name, str):
+            continue
+        try:
+            safe.add(safe_name(name))
+        except ExportError:
+            continue  # a hand-edited index cannot reach outside the directory
+    return safe
+
+
+def _remove_stale(root: Path, name: str) -> None:
+    """Remove one file an earlier package wrote, and the folders it leaves empty."""
+    path = root / name
+    try:
+        path.unlink(missing_ok=True)
+    except OSError as exc:
+        raise ExportError(f"cannot remove {path}, left from the earlier package: {exc}") from exc
+    log.info("removed %s (not in the new package)", path)
+    parent = path.parent
+    while parent != root and parent.is_dir() and not any(parent.iterdir()):
+        parent.rmdir()
+        parent = parent.parent
 
 
 def _jsonable(value: object) -> object:

@@ -24,6 +24,7 @@ from fabkit.meshio import (
     export_bytes,
     load_mesh,
     manifest_bytes,
+    safe_name,
     sha256_hex,
     svg_bytes,
     write_files,
@@ -196,13 +197,26 @@ def load_mold_set(directory: str | Path) -> tuple[MoldSet, list[dict[str, Any]]]
     mismatches, meshes that are not closed)."""
     root = Path(directory)
     try:
-        manifest = json.loads((root / MANIFEST).read_text())
+        manifest = json.loads((root / MANIFEST).read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
         raise ExportError(f"cannot read {root / MANIFEST}: {exc}") from exc
+    try:
+        return _mold_set_from_manifest(root, manifest)
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+        what = f"missing entry {exc}" if isinstance(exc, KeyError) else str(exc)
+        raise ExportError(
+            f"{root / MANIFEST} is not a fabkit mold manifest ({what})",
+            hint="re-export the mold set with `fabkit mold export` or `fabkit build`",
+        ) from exc
+
+
+def _mold_set_from_manifest(
+    root: Path, manifest: dict[str, Any]
+) -> tuple[MoldSet, list[dict[str, Any]]]:
     warnings: list[dict[str, Any]] = []
 
     def load(entry: dict[str, Any]) -> Solid:
-        path = root / entry["file"]
+        path = root / safe_name(entry["file"])
         data = path.read_bytes() if path.is_file() else b""
         if "sha256" in entry and sha256_hex(data) != entry["sha256"]:
             warnings.append(

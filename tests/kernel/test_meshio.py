@@ -261,6 +261,38 @@ def test_write_files_all_or_nothing(tmp_path: Path) -> None:
     assert (tmp_path / "parts" / "b.stl").read_bytes() == b"B"
 
 
+def _tree(root: Path) -> list[str]:
+    return sorted(str(p.relative_to(root)) for p in root.rglob("*") if p.is_file())
+
+
+def test_a_forced_package_replaces_the_earlier_one_and_nothing_else(tmp_path: Path) -> None:
+    meshio.write_files(tmp_path, {"parts/pleated-body.stl": b"P", "manifest.json": b"1"})
+    (tmp_path / "parts" / "my-notes.txt").write_text("mine")
+    # a second package next to the first: nothing replaced, both recorded
+    meshio.write_files(tmp_path, {"extra/a.stl": b"A"})
+    listed = json.loads((tmp_path / meshio.PACKAGE_INDEX).read_text())
+    assert listed == ["extra/a.stl", "manifest.json", "parts/pleated-body.stl"]
+    # the forced package replaces what the index lists: stale parts go, their empty folder too
+    meshio.write_files(tmp_path, {"parts/ribbed-body.stl": b"R", "manifest.json": b"2"}, force=True)
+    assert _tree(tmp_path) == [
+        meshio.PACKAGE_INDEX,
+        "manifest.json",
+        "parts/my-notes.txt",
+        "parts/ribbed-body.stl",
+    ]
+    assert (tmp_path / "manifest.json").read_bytes() == b"2"
+
+
+@pytest.mark.parametrize("index", ["not json", '{"a": 1}', '["../../outside.txt", 3]'])
+def test_an_unreadable_or_hostile_index_removes_nothing(tmp_path: Path, index: str) -> None:
+    (tmp_path / "out").mkdir()
+    (tmp_path / "outside.txt").write_text("keep")
+    (tmp_path / "out" / meshio.PACKAGE_INDEX).write_text(index)
+    meshio.write_files(tmp_path / "out", {"a.stl": b"A"}, force=True)
+    assert (tmp_path / "outside.txt").read_text() == "keep"
+    assert _tree(tmp_path / "out") == [meshio.PACKAGE_INDEX, "a.stl"]
+
+
 @pytest.mark.parametrize("name", ["../evil.stl", "a/../../evil.stl", "/abs/evil.stl", "", "C:x"])
 def test_write_files_rejects_escaping_names(tmp_path: Path, name: str) -> None:
     with pytest.raises(ExportError):
