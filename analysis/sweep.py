@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import re
 import time
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -87,6 +88,10 @@ def spec_fingerprint(spec: SweepSpec, points: list[dict[str, Any]]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+#: A Dask scheduler address: protocol, host (name, IPv4 or bracketed IPv6) and port.
+_SCHEDULER = re.compile(r"^[a-z][a-z0-9+]*://(\[[0-9A-Fa-f:.]+\]|[^\s/:\[\]]+):\d{1,5}$")
+
+
 def run_sweep(
     spec: SweepSpec,
     out_dir: str | Path,
@@ -101,6 +106,13 @@ def run_sweep(
     if workers < 1:
         raise ValidationError(
             f"workers = {workers}: must be at least 1", parameter="workers", value=workers
+        )
+    if scheduler is not None and not _SCHEDULER.match(scheduler):
+        raise ValidationError(
+            f"scheduler = {scheduler!r}: must be a Dask scheduler address PROTOCOL://HOST:PORT, "
+            "e.g. tcp://10.0.0.5:8786",
+            parameter="scheduler",
+            value=scheduler,
         )
     points = spec.validate()
     path = Path(out_dir) / RESULTS_FILE

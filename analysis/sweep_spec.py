@@ -125,6 +125,10 @@ def load_sweep(path: str | Path, plugins: dict[str, str] | None = None) -> Sweep
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
         raise SpecError(f"cannot read sweep spec: {exc.strerror}", path=str(path)) from exc
+    except UnicodeDecodeError as exc:
+        raise SpecError(
+            f"not UTF-8 text (byte {exc.start}): not a TOML spec", path=str(path)
+        ) from exc
     except tomllib.TOMLDecodeError as exc:
         raise SpecError(f"not valid TOML: {exc}", path=str(path)) from exc
     return parse_sweep(data, source=str(path), root=path.parent, plugins=plugins)

@@ -13,10 +13,12 @@ every number traced to the design or its analysis.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from fabkit.errors import ValidationError
 from fabkit.units import mm_to_m
 
 from .envelope import HullModel
@@ -59,8 +61,19 @@ class ArmModel:
         return HullModel(self.half_width_m, self.bulge_gain_m_per_rad)
 
     def with_limit(self, q_limit_rad: float, source: str) -> ArmModel:
+        """This model with the curvature limit ``q_limit_rad`` per segment, in (0, pi]: a
+        segment bent further than a half circle folds onto itself. ``source`` names where the
+        value came from (and the parameter an error names)."""
         from dataclasses import replace
 
+        if not (math.isfinite(q_limit_rad) and 0.0 < q_limit_rad <= math.pi):
+            raise ValidationError(
+                f"{source} = {q_limit_rad:g} rad ({math.degrees(q_limit_rad):g} deg): the "
+                "curvature limit per segment must be above 0 and at most pi rad (180 deg)",
+                parameter=source,
+                value=q_limit_rad,
+                hint="give the unit: 45deg or 0.79rad",
+            )
         return replace(
             self, q_limit_rad=float(q_limit_rad), sources={**self.sources, "q_limit_rad": source}
         )

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fabkit.errors import SpecError
+from fabkit.errors import SpecError, ValidationError
 
 
 @dataclass(frozen=True)
@@ -37,13 +37,24 @@ class Environment:
     arm_q_limit: float | None = None  # the file's arm.q_limit_rad, if it names one
 
     def goal(self, name_or_index: str | int) -> Goal:
+        """The goal of this name, or at this index (from 0)."""
+        names = ", ".join(g.name for g in self.goals) or "none"
         if isinstance(name_or_index, int):
+            if not 0 <= name_or_index < len(self.goals):
+                raise ValidationError(
+                    f"environment {self.name!r} has {len(self.goals)} goals, no goal at index "
+                    f"{name_or_index} (goals: {names})",
+                    parameter="goal",
+                    value=name_or_index,
+                )
             return self.goals[name_or_index]
         for g in self.goals:
             if g.name == name_or_index:
                 return g
-        raise SpecError(
-            f"no goal named {name_or_index!r}; goals: {', '.join(g.name for g in self.goals)}"
+        raise ValidationError(
+            f"environment {self.name!r} has no goal named {name_or_index!r} (goals: {names})",
+            parameter="goal",
+            value=name_or_index,
         )
 
     def signed_clearance(self, xy: np.ndarray, reach: float = 0.03) -> np.ndarray:
@@ -85,6 +96,10 @@ def load_environment(path: str | Path) -> Environment:
         raise SpecError(f"cannot read environment: {exc.strerror}", path=str(path)) from exc
     except json.JSONDecodeError as exc:
         raise SpecError(f"not valid JSON: {exc.msg}", path=str(path), line=exc.lineno) from exc
+    except UnicodeDecodeError as exc:
+        raise SpecError(
+            f"not UTF-8 text (byte {exc.start}): not a JSON file", path=str(path)
+        ) from exc
     return parse_environment(data, source=str(path))
 
 
@@ -103,20 +118,35 @@ def parse_environment(data: dict, source: str | None = None) -> Environment:
     lengths = np.linalg.norm(nrm, axis=1)
     if np.any(lengths == 0):
         raise SpecError("boundary normals must be non-zero", path=source)
+    if not (np.all(np.isfinite(pts)) and np.all(np.isfinite(nrm))):
+        raise SpecError("boundary points and normals must be finite numbers", path=source)
     goals = []
     for g in data.get("goals", []):
-        wps = np.asarray(g.get("waypoints", []), float)
-        if wps.ndim != 2 or wps.shape[1] != 3 or len(wps) == 0:
+        if not isinstance(g, dict):
+            raise SpecError(f"goal {g!r}: must be a table with name and waypoints", path=source)
+        try:
+            wps = np.asarray(g.get("waypoints", []), float)
+        except (TypeError, ValueError):
+            wps = np.zeros((0, 0))
+        if wps.ndim != 2 or wps.shape[1] != 3 or len(wps) == 0 or not np.all(np.isfinite(wps)):
             raise SpecError(
                 f"goal {g.get('name')!r}: waypoints must be a list of [x, y, theta]", path=source
             )
         goals.append(Goal(str(g.get("name", f"goal {len(goals) + 1}")), wps))
     q_limit = (data.get("arm") or {}).get("q_limit_rad")
+    base_angle = data.get("base_angle", 0.0)
+    for key, value in (("base_angle", base_angle), ("arm.q_limit_rad", q_limit)):
+        if value is not None and (
+            isinstance(value, bool) or not isinstance(value, int | float) or not np.isfinite(value)
+        ):
+            raise SpecError(f"{key} = {value!r}: must be a finite number (rad)", path=source)
+    if q_limit is not None and not 0.0 < q_limit <= np.pi:
+        raise SpecError(f"arm.q_limit_rad = {q_limit!r}: must be in (0, pi]", path=source)
     return Environment(
         str(data.get("name", "environment")),
         pts,
         nrm / lengths[:, None],
         tuple(goals),
-        float(data.get("base_angle", 0.0)),
+        float(base_angle),
         None if q_limit is None else float(q_limit),
     )

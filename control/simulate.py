@@ -3,6 +3,7 @@ calls): a plant, a controller and a reference in, the run and its L2 error (eq. 
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any
 
@@ -13,6 +14,9 @@ from fabkit.errors import ValidationError
 PLANTS = ("pcc", "mujoco", "generated")
 CONTROLLERS = ("curvature", "impedance", "pid")
 TRAJECTORIES = ("sine", "step")
+#: Most controller periods one run may take (its traces are kept in memory: ~1e6 periods of a
+#: 6-segment arm is a few hundred MB).
+MAX_CONTROL_STEPS = 1_000_000
 #: Bend of every segment the impedance runs start from and aim at (the straight arm's tip
 #: Jacobian is singular, 6.5): a start of 0.05 rad and the tip of the reference's final pose.
 IMPEDANCE_START_RAD = 0.05
@@ -70,8 +74,15 @@ def simulate_arm(
                 value=value,
             )
     for name, value in (("omega", omega), ("duration_s", duration_s), ("dt", dt)):
-        if not value > 0:
+        if not (math.isfinite(value) and value > 0):
             raise ValidationError(f"{name} = {value:g}: must be > 0", parameter=name, value=value)
+    if duration_s / dt > MAX_CONTROL_STEPS:
+        raise ValidationError(
+            f"duration_s / dt = {duration_s:g} s / {dt:g} s: at most {MAX_CONTROL_STEPS:,} "
+            "controller periods per run",
+            parameter="dt",
+            value=dt,
+        )
     start = time.perf_counter()
     sim, model = _plant(plant)
     n = model.n

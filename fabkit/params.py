@@ -100,6 +100,8 @@ class Params:
             raise ValidationError(
                 f"{label} = {value!r}: must be a number{unit}", parameter=label, value=value
             )
+        if not math.isfinite(float(value)):
+            raise ValidationError(f"{label} = {value}: must be finite", parameter=label)
         if spec.kind is int:
             if float(value) != int(value):
                 raise ValidationError(
@@ -108,8 +110,6 @@ class Params:
             value = int(value)
         else:
             value = float(value)
-            if not math.isfinite(value):
-                raise ValidationError(f"{label} = {value}: must be finite", parameter=label)
         if spec.lo is not None and value < spec.lo:
             raise ValidationError(
                 f"{label} = {_fmt(value)}{unit}: must be at least {_fmt(spec.lo)}{unit}",

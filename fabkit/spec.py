@@ -118,6 +118,10 @@ def load(path: str | Path) -> Design:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise SpecError(f"cannot read spec: {exc.strerror}", path=str(path)) from exc
+    except UnicodeDecodeError as exc:
+        raise SpecError(
+            f"not UTF-8 text (byte {exc.start}): not a TOML spec", path=str(path)
+        ) from exc
     return loads(text, source=str(path))
 
 

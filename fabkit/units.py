@@ -46,6 +46,9 @@ _UNITS: dict[str, tuple[str, float]] = {
     "": ("dimensionless", 1.0),
 }
 
+#: The unit an error suggests for a bare number, by the unit it is parsed into.
+_EXAMPLE_UNIT = {"m": "mm", "pa": "kPa"}
+
 _NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([A-Za-z0-9]*)\s*$")
 
 
@@ -71,16 +74,30 @@ def convert(value: float, from_unit: str, to_unit: str) -> float:
 
 
 def parse_quantity(
-    text: str | float | int, unit: str, *, parameter: str = "value", positive: bool = False
+    text: str | float | int,
+    unit: str,
+    *,
+    parameter: str = "value",
+    positive: bool = False,
+    unit_required: bool = False,
 ) -> float:
-    """Parse ``text`` into a float in ``unit``; a bare number is taken to be in ``unit`` already.
-    ``positive``: refuse anything but a finite value > 0, naming ``parameter`` and ``text``.
+    """Parse ``text`` into a float in ``unit``; a bare number is taken to be in ``unit`` already
+    (``unit_required``: refused instead, where a bare number is easily meant in another unit,
+    such as 2.8 for a 2.8 mm channel). ``positive``: refuse anything but a finite value > 0,
+    naming ``parameter`` and ``text``.
 
     >>> parse_quantity("60kPa", "pa")
     60000.0
     >>> parse_quantity("2.8mm", "mm")
     2.8
     """
+    match = None if isinstance(text, int | float) else _NUMBER.match(str(text))
+    if unit_required and (isinstance(text, int | float) or (match and match.group(2) == "")):
+        raise ValidationError(
+            f"{parameter} = {text!r}: give the unit, e.g. '{text}{_EXAMPLE_UNIT.get(unit, unit)}'",
+            parameter=parameter,
+            value=text,
+        )
     value = _parse_quantity(text, unit, parameter=parameter)
     if positive and not (math.isfinite(value) and value > 0):
         raise ValidationError(

@@ -300,7 +300,8 @@ class SwimTrace:
         keep = self.t >= min(skip_s, self.t[-1] / 2)
         t, p = self.t[keep], self.position[keep]
         k = np.floor((t - t[0]) * f).astype(int)
-        return np.array([p[k == i].mean(axis=0) for i in range(k.max()) if np.any(k == i)])
+        means = [p[k == i].mean(axis=0) for i in range(k.max()) if np.any(k == i)]
+        return np.array(means).reshape(-1, p.shape[1])  # (0, 3) when no cycle is complete
 
     def speed_m_s(self, skip_s: float = SETTLE_S) -> float:
         """Mean horizontal speed along the cycle-averaged path."""

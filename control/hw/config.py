@@ -492,4 +492,10 @@ def load_config(path: str | Path) -> RigConfig:
         raise ValidationError(
             f"cannot read rig config {p}: {exc.strerror}", parameter="--config", value=str(p)
         ) from exc
+    except UnicodeDecodeError as exc:
+        raise ValidationError(
+            f"rig config {p} is not UTF-8 text (byte {exc.start}): not a TOML file",
+            parameter="--config",
+            value=str(p),
+        ) from exc
     return loads_config(text, str(p))

@@ -85,7 +85,12 @@ def show(morph, spec_path, assignments, as_json) -> None:
     "--format", "fmt", type=click.Choice(["stl", "3mf"]), default="stl", show_default=True
 )
 @click.option("--preview", is_flag=True, help="Also write preview.png.")
-@click.option("--force", is_flag=True, help="Overwrite existing files.")
+@click.option(
+    "--force",
+    is_flag=True,
+    help="Replace the package in --out (files the earlier one wrote and this one does not are "
+    "removed; other files are kept).",
+)
 @json_option
 def export(morph, spec_path, assignments, out_dir, fmt, preview, force, as_json) -> None:
     """Write one mesh per part and per chamber plus manifest.json into --out."""

@@ -32,10 +32,18 @@ _TEXT_ROWS = 11
     show_default=True,
     help="Deformation the hoop stress is looked up in.",
 )
-@click.option("--diameter", "diameter", required=True, help="Inner channel diameter, e.g. 2.8mm.")
-@click.option("--wall", "wall", required=True, help="Wall thickness, e.g. 1.5mm.")
-@click.option("--p-max", "p_max", required=True, help="Maximum gauge pressure, e.g. 60kPa.")
-@click.option("--steps", type=int, default=100, show_default=True, help="Pressure increments.")
+@click.option("--diameter", required=True, help="Inner channel diameter with its unit, e.g. 2.8mm.")
+@click.option("--wall", "wall", required=True, help="Wall thickness with its unit, e.g. 1.5mm.")
+@click.option(
+    "--p-max", "p_max", required=True, help="Maximum gauge pressure with its unit, e.g. 60kPa."
+)
+@click.option(
+    "--steps",
+    type=click.IntRange(1, 100_000),
+    default=100,
+    show_default=True,
+    help="Pressure increments.",
+)
 @click.option(
     "--plot",
     "plot_path",
@@ -63,9 +71,9 @@ def channel(
 
     result = analyze_channel(
         material,
-        parse_quantity(diameter, "m", parameter="--diameter", positive=True),
-        parse_quantity(wall, "m", parameter="--wall", positive=True),
-        parse_quantity(p_max, "pa", parameter="--p-max", positive=True),
+        parse_quantity(diameter, "m", parameter="--diameter", positive=True, unit_required=True),
+        parse_quantity(wall, "m", parameter="--wall", positive=True, unit_required=True),
+        parse_quantity(p_max, "pa", parameter="--p-max", positive=True, unit_required=True),
         steps=steps,
         model=model,
         mode=mode,
@@ -75,7 +83,16 @@ def channel(
 
         write_atomic(plot_path, channel_plot_png(result), force=force)
     if as_json:
-        emit_json(result.to_dict())
+        emit_json(
+            result.to_dict()
+            | {
+                "mode": result.mode,
+                "stop_index": result.stop_index,
+                "limit_pressure_pa": result.limit_pressure_pa,
+                "fit_max_strain": result.fit_max_strain,
+                "extrapolated": result.extrapolated.tolist(),
+            }
+        )
         return
     n = result.stop_index
     picks = sorted({round(k * n / (_TEXT_ROWS - 1)) for k in range(_TEXT_ROWS)})

@@ -13,14 +13,33 @@ from fabkit.errors import ValidationError
 _UNIT = re.compile(r"[A-Za-z]+\s*$")
 
 
-def parse_pressure_range(text: str) -> list[float]:
-    """``"0:60kPa:13"`` -> 13 pressures in Pa from 0 to 60 kPa; ``"30kPa"`` -> one. A bare
-    start or stop takes the other's unit; bare numbers alone are pascals."""
+#: Gauge pressure cannot fall below minus one atmosphere (a perfect vacuum), Pa.
+VACUUM_GAUGE_PA = -101_325.0
+#: Most pressures one ``--pressure`` range may ask for (each is a static solve).
+MAX_PRESSURES = 1000
+
+
+def _gauge(text: str, parameter: str) -> float:
     from fabkit.units import parse_quantity
 
+    value = parse_quantity(text, "pa", parameter=parameter)
+    if not (math.isfinite(value) and value >= VACUUM_GAUGE_PA):
+        raise ValidationError(
+            f"{parameter} = {text!r}: a gauge pressure must be finite and at least "
+            "-101.325 kPa (a vacuum)",
+            parameter=parameter,
+            value=text,
+        )
+    return value
+
+
+def parse_pressure_range(text: str) -> list[float]:
+    """``"0:60kPa:13"`` -> 13 pressures in Pa from 0 to 60 kPa; ``"30kPa"`` -> one. A bare
+    start or stop takes the other's unit; bare numbers alone are pascals. Gauge pressures,
+    none below a vacuum; at most :data:`MAX_PRESSURES` of them."""
     parts = [p.strip() for p in str(text).split(":")]
     if len(parts) == 1:
-        return [parse_quantity(parts[0], "pa", parameter="--pressure")]
+        return [_gauge(parts[0], "--pressure")]
     if len(parts) != 3:
         raise ValidationError(
             f"--pressure = {text!r}: expected START:STOP:COUNT, e.g. 0:60kPa:13",
@@ -33,11 +52,12 @@ def parse_pressure_range(text: str) -> list[float]:
         start += units[1].group(0)
     if units[1] is None and units[0] is not None:
         stop += units[0].group(0)
-    lo = parse_quantity(start, "pa", parameter="--pressure start")
-    hi = parse_quantity(stop, "pa", parameter="--pressure stop")
-    if not count.isdigit() or int(count) < 1:
+    lo = _gauge(start, "--pressure start")
+    hi = _gauge(stop, "--pressure stop")
+    if not count.isdigit() or not 1 <= int(count) <= MAX_PRESSURES:
         raise ValidationError(
-            f"--pressure = {text!r}: COUNT must be a positive integer, not {count!r}",
+            f"--pressure = {text!r}: COUNT must be a whole number from 1 to {MAX_PRESSURES}, "
+            f"not {count!r}",
             parameter="--pressure",
             value=text,
         )

@@ -7,6 +7,7 @@ import numpy as np
 
 from fabkit.cli.common import json_option
 from fabkit.cli.output import emit_json, emit_table
+from fabkit.errors import ValidationError
 
 _arm_options = [
     click.option(
@@ -27,8 +28,10 @@ _arm_options = [
         "q_limit",
         default=None,
         metavar="ANGLE",
-        help="Curvature limit per segment: an angle (e.g. 45deg), 'analysis' (the "
-        "generated design's, the default) or 'thesis' (the rig's measured 60 deg).",
+        help="Curvature limit per segment: an angle in (0, 180deg] (e.g. 45deg; a bare "
+        "number is in rad), 'analysis' (the generated design's) or 'thesis' (the rig's "
+        "measured 60 deg). Default: analysis; plan: the environment file's, if it has one; "
+        "grasp-trials: thesis.",
     ),
 ]
 
@@ -98,7 +101,12 @@ def show(segment, count, effector, q_limit, as_json) -> None:
 @click.option(
     "--format", "fmt", type=click.Choice(["stl", "3mf"]), default="stl", show_default=True
 )
-@click.option("--force", is_flag=True, help="Overwrite existing files.")
+@click.option(
+    "--force",
+    is_flag=True,
+    help="Replace the package in --out (files the earlier one wrote and this one does not are "
+    "removed; other files are kept).",
+)
 @json_option
 def export(segment, count, effector, q_limit, out_dir, fmt, force, as_json) -> None:
     """Write the straight arm as an assembly: one mesh per segment and effector, arm.stl."""
@@ -116,7 +124,9 @@ def export(segment, count, effector, q_limit, out_dir, fmt, force, as_json) -> N
 
 @arm.command("plan")
 @click.option("--env", "env_path", required=True, type=click.Path(dir_okay=False))
-@click.option("--goal", default="all", show_default=True, help="Goal index, name or 'all'.")
+@click.option(
+    "--goal", default="all", show_default=True, help="Goal number (from 1), name or 'all'."
+)
 @arm_options
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None)
 @click.option("--animate", "gif_path", type=click.Path(dir_okay=False), default=None)
@@ -131,6 +141,17 @@ def plan(
 
     env = load_environment(env_path)
     _, model = _model(segment, count, effector, q_limit, env)
+    if goal.isdigit():  # people count goals from 1, as the file's default names do
+        number = int(goal)
+        if not 1 <= number <= len(env.goals):
+            raise ValidationError(
+                f"--goal = {goal}: {env_path} has goals 1 to {len(env.goals)}",
+                parameter="--goal",
+                value=goal,
+            )
+        goal = number - 1
+    if not env.goals:
+        raise ValidationError(f"--env = {env_path}: the environment has no goals to plan")
     plans = plan_goals(model.kinematics(), model.hull(), env, goal)
     _write_plots(env, plans, model, plot_path, gif_path, force)
     data = {
@@ -190,7 +211,9 @@ def _write_plots(env, plans, model, plot_path, gif_path, force):
     help="Object centre and radius in metres (units allowed: 15cm,25cm,2cm).",
 )
 @arm_options
-@click.option("--base-angle", default="90deg", show_default=True)
+@click.option(
+    "--base-angle", default="90deg", show_default=True, help="Base heading (a bare number is rad)."
+)
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), default=None)
 @click.option("--force", is_flag=True)
 @json_option
@@ -240,7 +263,9 @@ def grasp(obj, segment, count, effector, q_limit, base_angle, plot_path, force, 
 
 @arm.command("grasp-trials")
 @arm_options
-@click.option("--repeats", type=int, default=5, show_default=True, help="Trials per location.")
+@click.option(
+    "--repeats", type=click.IntRange(min=1), default=5, show_default=True, help="Trials per place."
+)
 @click.option(
     "--dead-band",
     default="0.02rad",
@@ -261,7 +286,14 @@ def grasp_trials(segment, count, effector, q_limit, repeats, dead_band, seed, as
 
     _, model = _model(segment, count, effector, "thesis" if q_limit is None else q_limit)
     model = replace(model, base_angle=float(np.pi / 2))
-    tracking = Tracking(dead_band_rad=parse_quantity(dead_band, "rad", parameter="--dead-band"))
+    band = parse_quantity(dead_band, "rad", parameter="--dead-band")
+    if not (np.isfinite(band) and band >= 0.0):
+        raise ValidationError(
+            f"--dead-band = {dead_band!r}: the stick-slip band must be 0 or more",
+            parameter="--dead-band",
+            value=dead_band,
+        )
+    tracking = Tracking(dead_band_rad=band)
     result = grasp_and_place_trials(
         model.kinematics(),
         model.effector_length_m or 0.06,

@@ -20,7 +20,12 @@ FEATURE_PREFIX = "mold."
 @click.option(
     "--format", "fmt", type=click.Choice(["stl", "3mf"]), default="stl", show_default=True
 )
-@click.option("--force", is_flag=True, help="Overwrite existing files.")
+@click.option(
+    "--force",
+    is_flag=True,
+    help="Replace the package in --out (files the earlier one wrote and this one does not are "
+    "removed; other files are kept).",
+)
 @json_option
 def build(spec_path, out_dir, assignments, fmt, force, as_json) -> None:
     """Build the fabrication package of SPEC (default: the thesis' pleated gripper by lost wax):

@@ -7,6 +7,30 @@ import click
 from fabkit.errors import ValidationError
 
 
+class FiniteFloat(click.ParamType):
+    """A finite number, optionally in ``[lo, hi]`` (click's FloatRange lets NaN through)."""
+
+    name = "number"
+
+    def __init__(self, lo: float | None = None, hi: float | None = None) -> None:
+        self.lo, self.hi = lo, hi
+
+    def convert(self, value, param, ctx):
+        import math
+
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            self.fail(f"{value!r} is not a number", param, ctx)
+        if not math.isfinite(number):
+            self.fail(f"{value!r}: must be a finite number", param, ctx)
+        if (self.lo is not None and number < self.lo) or (self.hi is not None and number > self.hi):
+            lo = "-inf" if self.lo is None else f"{self.lo:g}"
+            hi = "inf" if self.hi is None else f"{self.hi:g}"
+            self.fail(f"{value!r}: must be in [{lo}, {hi}]", param, ctx)
+        return number
+
+
 def _note_json(ctx: click.Context, _param: click.Parameter, value: bool) -> bool:
     """Record a ``--json`` caller in the shared context object, so an error is JSON too."""
     if value:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from fabkit.cli.common import json_option
+from fabkit.cli.common import FiniteFloat, json_option
 from fabkit.cli.output import emit_json, emit_table
 
 FREQUENCIES = ("low", "medium", "high")
@@ -66,7 +66,12 @@ def _package(force: bool, out_dir: str) -> dict:
 
 @fish.command()
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False))
-@click.option("--force", is_flag=True, help="Overwrite existing files.")
+@click.option(
+    "--force",
+    is_flag=True,
+    help="Replace the package in --out (files the earlier one wrote and this one does not are "
+    "removed; other files are kept).",
+)
 @json_option
 def build(out_dir, force, as_json) -> None:
     """Write the tail, its lost-wax molds, the fish assembly STL, the MJCF and a manifest."""
@@ -120,7 +125,7 @@ def _plot(path: str, force: bool, panels: list[tuple[str, str, list]]) -> None:
 @click.option("--frequency", type=click.Choice(FREQUENCIES), default="medium", show_default=True)
 @click.option("--yaw", type=click.IntRange(-3, 3), default=0, show_default=True)
 @click.option("--pitch", type=click.IntRange(-3, 3), default=0, show_default=True)
-@click.option("--duration", type=float, required=True, help="Simulated time, s.")
+@click.option("--duration", required=True, help="Simulated time (e.g. 20s; a bare number is in s).")
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), help="Write a PNG.")
 @click.option("--force", is_flag=True, help="Overwrite an existing plot.")
 @json_option
@@ -128,7 +133,9 @@ def swim(thrust, frequency, yaw, pitch, duration, plot_path, force, as_json) -> 
     """Simulate SoFi swimming with one command for --duration seconds."""
     from fabkit.control.fish.swim import Command
     from fabkit.control.fish.swim import swim as run
+    from fabkit.units import parse_quantity
 
+    duration = parse_quantity(duration, "s", parameter="--duration", positive=True)
     cmd = Command(thrust=thrust, frequency=frequency, yaw=yaw, pitch=pitch)
     if as_json:
         trace = run(cmd, duration)
@@ -198,16 +205,20 @@ def swim(thrust, frequency, yaw, pitch, duration, plot_path, force, as_json) -> 
 @fish.command()
 @click.option(
     "--duration",
-    type=float,
     default=None,
-    help="Simulated time per case, s (default 60: 30 s start-up, 30 s measured).",
+    help="Simulated time per case, e.g. 60s (default 60 s: 30 s start-up, 30 s measured).",
 )
 @json_option
 def evaluate(duration, as_json) -> None:
     """The thesis' swimming tests (4.8): straight, turns, dives; ours beside the thesis'."""
     from fabkit.control.fish import swim as sw
+    from fabkit.units import parse_quantity
 
-    kw = {} if duration is None else {"duration_s": duration}
+    kw = (
+        {}
+        if duration is None
+        else {"duration_s": parse_quantity(duration, "s", parameter="--duration", positive=True)}
+    )
     if as_json:
         result = sw.evaluate(**kw)
     else:
@@ -259,10 +270,16 @@ def _steps(text: str) -> list[float]:
 
 @fish.command()
 @click.option("--steps", required=True, help="Comma-separated depths, e.g. 2.2,2.4,2.0 (m).")
-@click.option("--baseline", type=float, default=2.0, show_default=True, help="Start depth, m.")
+@click.option(
+    "--baseline",
+    type=FiniteFloat(lo=0.0, hi=50.0),
+    default=2.0,
+    show_default=True,
+    help="Start depth below the surface, m.",
+)
 @click.option(
     "--relay-duration",
-    type=float,
+    type=FiniteFloat(lo=1.0, hi=3600.0),
     default=120.0,
     show_default=True,
     help="Length of each of the two relay tuning tests, s.",

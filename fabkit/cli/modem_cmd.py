@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from fabkit.cli.common import json_option
+from fabkit.cli.common import FiniteFloat, json_option
 from fabkit.cli.output import emit_json, emit_table
 
 
@@ -66,11 +66,21 @@ def decode(file, fixed_point, as_json) -> None:
     default="pool",
     show_default=True,
 )
-@click.option("--distance", type=float, default=10.0, show_default=True, help="Range, m.")
+@click.option(
+    "--distance", type=FiniteFloat(lo=0.01), default=10.0, show_default=True, help="Range, m."
+)
 @click.option("--words", "count", type=click.IntRange(1, 100_000), default=250, show_default=True)
-@click.option("--snr", type=float, default=None, help="In-band SNR, dB (replaces ambient noise).")
+@click.option(
+    "--snr", type=FiniteFloat(), default=None, help="In-band SNR, dB (replaces ambient noise)."
+)
 @click.option("--motor", is_flag=True, help="Add the fish motor's broadband noise.")
-@click.option("--doppler", type=float, default=0.0, show_default=True, help="Closing speed, m/s.")
+@click.option(
+    "--doppler",
+    type=FiniteFloat(lo=-100.0, hi=100.0),
+    default=0.0,
+    show_default=True,
+    help="Closing speed, m/s.",
+)
 @click.option("--fixed-point", is_flag=True, help="Use the microcontroller's integer arithmetic.")
 @click.option("--seed", type=int, default=0, show_default=True)
 @json_option

@@ -15,15 +15,26 @@ FEATURE_PREFIX = "mold."
 @click.argument("morph", required=False)
 @spec_option
 @set_option
-@click.option("--process", "process", help="Casting process (default: the design's).")
+@click.option(
+    "--process",
+    "process",
+    help="Casting process (default: the design's, else the first that can make it, as "
+    "`fabkit build` chooses; see `fabkit mold processes`).",
+)
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False))
-@click.option("--force", is_flag=True, help="Overwrite existing files.")
+@click.option(
+    "--force",
+    is_flag=True,
+    help="Replace the mold set in --out (files the earlier one wrote and this one does not are "
+    "removed; other files are kept).",
+)
 @json_option
 def export(morph, spec_path, assignments, process, out_dir, force, as_json) -> None:
     """Write the verified mold set (one STL per part, cast, manifest.json) into --out.
 
     Mold features take --set mold.KEY=VALUE (e.g. mold.wall=4mm)."""
     from fabkit.actuators import get_morphology
+    from fabkit.build import resolve_process
     from fabkit.errors import ValidationError
     from fabkit.molds.export import export_design
     from fabkit.molds.features import MoldFeatures
@@ -32,13 +43,20 @@ def export(morph, spec_path, assignments, process, out_dir, force, as_json) -> N
     feature_sets = [a for a in assignments if a.startswith(FEATURE_PREFIX)]
     design_sets = tuple(a for a in assignments if not a.startswith(FEATURE_PREFIX))
     design = resolve_design(morph, spec_path, design_sets)
-    process = process or design.process
-    if process is None:
-        raise ValidationError("name a casting process with --process", parameter="--process")
     features = MoldFeatures.from_mapping(
         dict(parse_assignment(a[len(FEATURE_PREFIX) :]) for a in feature_sets)
     )
     actuator = get_morphology(design.morphology).build(design.params())
+    if process is None:  # the design's, else the one `fabkit build` would choose
+        process, notes = resolve_process(design, actuator)
+        for note in notes:
+            click.echo(f"warning [{note.code}]: {note.message}", err=True)
+        if process is None:
+            raise ValidationError(
+                f"the {design.morphology} design has no chamber: there is nothing to cast "
+                "around, so no mold set (name one with --process to try anyway)",
+                parameter="--process",
+            )
     manifest = export_design(actuator, process, out_dir, features=features, force=force)
     if as_json:
         emit_json(manifest)

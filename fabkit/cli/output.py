@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from typing import Any
 
 import click
@@ -23,9 +24,24 @@ def _default(obj: Any) -> Any:
     raise TypeError(f"cannot encode {type(obj).__name__} as JSON")
 
 
+def strict_json(data: Any) -> Any:
+    """``data`` as plain JSON values, with every non-finite number (NaN, inf: a quantity that
+    is undefined, such as the turn radius of a straight swim) as ``None``, so the output is
+    JSON that every parser reads (``NaN`` is not JSON)."""
+    if isinstance(data, float):
+        return data if math.isfinite(data) else None
+    if isinstance(data, dict):
+        return {k: strict_json(v) for k, v in data.items()}
+    if isinstance(data, list | tuple | set | frozenset):
+        return [strict_json(v) for v in data]
+    if isinstance(data, str | int | bool) or data is None:
+        return data
+    return strict_json(_default(data))
+
+
 def emit_json(data: Any) -> None:
-    """Print ``data`` as indented, key-sorted JSON on stdout."""
-    click.echo(json.dumps(data, indent=2, sort_keys=True, default=_default))
+    """Print ``data`` as indented, key-sorted, strict JSON on stdout (NaN and inf as null)."""
+    click.echo(json.dumps(strict_json(data), indent=2, sort_keys=True, allow_nan=False))
 
 
 def emit_table(rows: list[tuple[str, str]], title: str | None = None) -> None:

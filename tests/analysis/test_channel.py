@@ -254,7 +254,15 @@ def test_cli_json_keys_and_units():
         "stopped",
         "material",
         "model",
+        "mode",
+        "stop_index",
+        "limit_pressure_pa",
+        "fit_max_strain",
+        "extrapolated",
     }
+    assert data["stop_index"] == 20 and len(data["extrapolated"]) == 21
+    # the tube's limit point (None: none before rupture) lies above the p_max it reached
+    assert data["limit_pressure_pa"] is None or data["limit_pressure_pa"] > 10e3
     assert data["diameter_m"][0] == pytest.approx(2.8e-3)
     assert data["pressure_pa"][-1] == pytest.approx(10e3)
     assert (data["stopped"], data["material"], data["model"]) == ("p_max", "ecoflex-00-30", "yeoh")
@@ -269,6 +277,16 @@ def test_cli_text_and_plot(tmp_path):
     assert png.read_bytes()[:4] == b"\x89PNG"
     refused = runner.invoke(cli, [*ARGS, "--plot", str(png)])
     assert refused.exit_code == 2
+
+
+@pytest.mark.parametrize("bare", [["--diameter", "2.8"], ["--p-max", "60"]])
+def test_cli_refuses_a_bare_number_for_a_length_or_pressure(bare):
+    """2.8 would be 2.8 m and 60 would be 60 Pa: the unit must be given."""
+    args = list(ARGS)
+    args[args.index(bare[0]) + 1] = bare[1]
+    result = CliRunner().invoke(cli, args)
+    assert result.exit_code == 2
+    assert f"error: {bare[0]} = '{bare[1]}': give the unit" in result.output
 
 
 def test_cli_bad_value_is_one_line():

@@ -123,7 +123,8 @@ def test_parse_pressure_range():
     assert parse_pressure_range("0:60kPa:13") == pytest.approx(np.linspace(0, 6e4, 13))
     assert parse_pressure_range("10:20kPa:3") == pytest.approx([1e4, 1.5e4, 2e4])
     assert parse_pressure_range("30kPa") == [3e4]
-    for bad in ("0:60kPa", "0:60kPa:0", "0:60kg:3"):
+    assert parse_pressure_range("-101.325kPa") == [-101325.0]  # a vacuum is the floor
+    for bad in ("0:60kPa", "0:60kPa:0", "0:60kg:3", "-600kPa", "nan", "0:inf:3", "0:1kPa:1001"):
         with pytest.raises(ValidationError):
             parse_pressure_range(bad)
 

@@ -233,6 +233,16 @@ def test_build_from_spec_file(runner, tmp_path):
     first = next(p for p in REGISTRY.values() if p.can_make("ribbed") and p.available)
     assert data["process"] == first.name
     assert (tmp_path / "o" / "molds" / "manifest.json").is_file()
+    # the default design built over it with --force replaces it: no ribbed part is left
+    (tmp_path / "o" / "my-notes.txt").write_text("kept")
+    result = runner.invoke(cli, ["build", "--out", str(tmp_path / "o"), "--force", "--json"])
+    assert result.exit_code == 0, result.output
+    on_disk = {
+        str(f.relative_to(tmp_path / "o")) for f in (tmp_path / "o").rglob("*") if f.is_file()
+    }
+    written = set(json.loads(result.output)["files"])
+    assert on_disk == written | {".fabkit-files.json", "my-notes.txt"}
+    assert not any("ribbed" in name for name in on_disk)
 
 
 def test_build_bad_spec_names_file_and_line(runner, tmp_path):
@@ -255,3 +265,32 @@ def test_materials_plot_json_and_refusal(runner, tmp_path):
     assert out.read_bytes()[:4] == b"\x89PNG"
     again = runner.invoke(cli, ["materials", "plot", "dragon-skin-30", "--out", str(out)])
     assert again.exit_code == 2 and "--force" in again.output
+
+
+@pytest.mark.parametrize(
+    ("args", "says"),
+    [
+        (["actuator", "show", "pleated", "--set", "pleat_count=nan"], "must be finite"),
+        (["actuator", "show", "pleated", "--set", "mold.key_count=inf"], ""),
+        (["arm", "show", "--q-limit", "45"], "at most pi rad"),
+        (["arm", "show", "--q-limit", "-45deg"], "above 0"),
+        (["arm", "grasp-trials", "--dead-band", "-0.02rad"], "0 or more"),
+        (["arm", "grasp-trials", "--repeats", "0"], "--repeats"),
+        (["modem", "simulate", "--doppler", "nan"], "finite"),
+        (["fish", "depth", "--steps", "2.2", "--baseline", "-3"], "--baseline"),
+        (["sim", "arm", "--dt", "1e-9s"], "controller periods"),
+        (["analyze", "fem", "pleated", "--pressure", "-600kPa"], "vacuum"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_2(runner, args, says):
+    result = runner.invoke(cli, args)
+    assert result.exit_code == 2, result.output
+    assert result.exception is None or isinstance(result.exception, SystemExit)  # no traceback
+    assert says in result.output
+
+
+def test_a_spec_that_is_not_text_is_refused(runner, tmp_path):
+    spec = tmp_path / "binary.toml"
+    spec.write_bytes(b"\xff\xfe\x00binary")
+    result = runner.invoke(cli, ["actuator", "show", "--spec", str(spec)])
+    assert result.exit_code == 2 and "not UTF-8 text" in result.output

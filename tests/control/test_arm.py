@@ -76,7 +76,7 @@ def test_cli_arm_plan_reports_table_7_1_columns(tmp_path):
             "--env",
             str(maze),
             "--goal",
-            "0",
+            "1",
             "--plot",
             str(tmp_path / "p.png"),
             "--json",
