@@ -126,7 +126,6 @@ def build_design(
     from fabkit.actuators.export import package_files, preview_png
     from fabkit.molds import buildsheet, get_process
     from fabkit.molds import export as mold_export
-    from fabkit.molds import verify as mold_verify
 
     result = BuildResult(Path(out_dir), design)
     files: dict[str, bytes] = {}
@@ -162,7 +161,9 @@ def build_design(
             state["molds"] = get_process(process).make(actuator, features)
 
         def verify() -> None:
-            ms = state["molds"].with_report(mold_verify.verify(state["molds"]))
+            # every pour, later pours in molds of their own included (as `mold export`)
+            report = mold_export.verify_pours(state["molds"], get_process(process))
+            ms = state["molds"].with_report(report)
             ms.report.raise_for_failures(
                 f"{design.name} ({design.morphology} by {process})", hint="nothing was written"
             )

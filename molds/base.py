@@ -30,6 +30,7 @@ ORIENTATIONS: dict[str, np.ndarray] = {
     "as-assembled": np.eye(3),
     "flipped": np.diag([1.0, -1.0, -1.0]),  # 180 deg about x: the top face goes on the bed
     "on-side": np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]]),  # +90 deg about x
+    "on-other-side": np.array([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]]),  # -90 deg about x
 }
 
 

@@ -262,6 +262,16 @@ def _filler_of(ms: MoldSet, material: str) -> tuple[Material, float] | None:
     return get_material(filler), float(ratio)
 
 
+def pour_density_kg_m3(ms: MoldSet, pour) -> float:
+    """The density ``pour`` goes in at: its rubber's, or the mix's where the design fills it
+    with a light filler at its mass ratio (the fish tail's bubble-filled body)."""
+    mat = get_material(pour.material)
+    filled = _filler_of(ms, pour.material)
+    if filled is None:
+        return mat.density_kg_m3
+    return filler_mix(1.0, mat, filled[0], mass_ratio=filled[1]).density_kg_m3
+
+
 def _pour_sheet(ms: MoldSet, pour, overfill: float, target: float | None) -> PourSheet:
     mat = get_material(pour.material)
     filled = _filler_of(ms, pour.material)
@@ -594,6 +604,14 @@ def build_markdown(sheet: BuildSheet) -> str:
         ]
         lines += [_part_row(p) for p in sheet.other_parts]
     lines += ["", "## Steps", ""]
+    lives = [p.pot_life_min for p in sheet.pours if p.pot_life_min is not None]
+    if sheet.printed and lives:
+        # the steps follow the thesis' process, which mixes before it names the printed molds
+        lines += [
+            f"Before step 1, print all {len(sheet.printed)} parts under Printed parts: mixed "
+            f"rubber is workable for as little as {min(lives):g} min.",
+            "",
+        ]
     for s in sheet.steps:
         where = f" ({s.section})" if s.section else ""
         lines.append(f"{s.number}. {s.text}{where}")

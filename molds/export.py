@@ -31,8 +31,9 @@ from fabkit.meshio import (
 )
 from fabkit.solid import Solid
 
-from . import get_process
+from . import REGISTRY, get_process
 from .base import CAST_STAGE, MoldPart, MoldSet, OpenFace, Pour
+from .buildsheet import pour_density_kg_m3
 from .features import MoldFeatures
 from .verify import VerificationReport, verify
 
@@ -128,7 +129,11 @@ def package_files(ms: MoldSet) -> tuple[dict[str, bytes], dict[str, Any]]:
         # each pour's region, in its stage's assembled frame: `mold check` re-runs pour access
         fname = f"pours/{p.order:02d}-{p.name}.stl"
         files[fname] = export_bytes(p.solid.for_stl().to_trimesh(), "stl")
-        pours.append(p.to_dict() | {"file": fname, "sha256": sha256_hex(files[fname])})
+        # the mass as poured: a bubble-filled rubber is lighter than the rubber (as BUILD.md)
+        mass = p.volume_mm3 * pour_density_kg_m3(ms, p) * 1e-6
+        pours.append(
+            p.to_dict() | {"mass_g": mass, "file": fname, "sha256": sha256_hex(files[fname])}
+        )
     features = ms.features.to_dict() if isinstance(ms.features, MoldFeatures) else {}
     report = ms.report.to_dict()
     manifest = {
@@ -285,7 +290,10 @@ def _mold_set_from_manifest(
 
 
 def load_and_check(directory: str | Path) -> VerificationReport:
-    """Re-read a written mold set and re-run every check on the files."""
+    """Re-read a written mold set and re-run every check on the files (those of the later
+    pours' own molds too, as :func:`verify_pours`)."""
     ms, warnings = load_mold_set(directory)
-    report = verify(ms)
+    proc = REGISTRY.get(ms.process)
+    # every pour as `make_mold_set` checked it, later pours in molds of their own included
+    report = verify(ms) if proc is None or not ms.pours else verify_pours(ms, proc)
     return VerificationReport(report.checks, tuple(warnings) + report.warnings, report.timings_s)

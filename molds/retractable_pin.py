@@ -149,7 +149,7 @@ def make(
             placed(half_hi),
             "mold",
             PRINT_MATERIAL,
-            orientation="on-side",
+            orientation="on-other-side",  # its cavity face up, as half a's
             pull=pour_dir((0, 0, 1)),
             order=3,
             notes="outer half on the +normal side of the bending plane; key sockets",

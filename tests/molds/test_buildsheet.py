@@ -153,6 +153,20 @@ def test_fish_tail_pour_lists_the_bubbles(tail_ms):
     assert tb.mass_g > body.mass_g  # denser mix, same volume
 
 
+def test_the_manifest_gives_each_pour_the_mass_the_build_sheet_weighs_for(tail_ms):
+    """The bubble-filled body weighs less than its rubber alone: the manifest says so too."""
+    from fabkit.molds.export import package_files
+
+    _, manifest = package_files(tail_ms)
+    sheet = {p.name: p for p in make_build_sheet(tail_ms).pours}
+    assert {p["name"] for p in manifest["pours"]} == set(sheet)
+    for p in manifest["pours"]:
+        assert p["mass_g"] == pytest.approx(sheet[p["name"]].mass_g, rel=1e-9), p["name"]
+    body = next(p for p in manifest["pours"] if p["name"] == "tail-body")
+    rubber = get_material(body["material"]).density_kg_m3 * body["volume_mm3"] * 1e-6
+    assert body["mass_g"] < rubber
+
+
 def test_printed_parts_volume_and_pla_mass(pleated_ms, pleated_sheet):
     names = {p.name for p in pleated_sheet.printed}
     assert names == {p.name for p in pleated_ms.parts if is_printed(p)}
@@ -181,6 +195,15 @@ def test_steps_carry_their_numbers(pleated_ms, pleated_sheet):
     numbered = " ".join(n for s in pleated_sheet.steps for n in s.numbers)
     for p in pleated_sheet.pours:
         assert p.name in numbered
+
+
+def test_build_md_has_the_parts_printed_before_anything_is_mixed(pleated_sheet):
+    text = build_markdown(pleated_sheet)
+    steps = text[text.index("## Steps") :]
+    before = steps[: steps.index("1. ")]
+    shortest = min(p.pot_life_min for p in pleated_sheet.pours if p.pot_life_min)
+    assert f"print all {len(pleated_sheet.printed)} parts" in before
+    assert f"{shortest:g} min" in before
 
 
 def test_build_md_has_every_pour_and_step(pleated_sheet):

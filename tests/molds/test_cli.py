@@ -113,3 +113,20 @@ def test_a_design_too_big_for_the_bed_names_the_size_and_how_to_fix_it(tmp_path)
     assert "hint: print on a larger printer: --set mold.bed_x=" in small.output
     assert not out.exists()
     assert CliRunner().invoke(cli, args).exit_code == 0
+
+
+def test_build_and_mold_check_run_the_later_pours_checks_too(tmp_path):
+    """The retractable-pin process pours its inner layer and endplates in molds of their own:
+    `fabkit build` and `fabkit mold check` run their checks as `mold export` does."""
+    spec = tmp_path / "cyl.toml"
+    spec.write_text('[design]\nname = "cyl"\nmorphology = "cylindrical"\n')
+    out = tmp_path / "b"
+    built = CliRunner().invoke(cli, ["build", str(spec), "--out", str(out), "--json"])
+    assert built.exit_code == 0, built.output
+    names = set(json.loads((out / "molds" / "manifest.json").read_text())["checks"])
+    later = {n for n in names if ":" in n}
+    assert {n.split(":")[0] for n in later} == {"inner-layer", "endplates"}
+    assert {n.split(":")[1] for n in later} == set(CHECK_NAMES)
+    checked = CliRunner().invoke(cli, ["mold", "check", str(out / "molds"), "--json"])
+    assert checked.exit_code == 0, checked.output
+    assert set(json.loads(checked.output)["checks"]) == names

@@ -177,3 +177,25 @@ def test_cli_round_trip(tmp_path):
     checked = runner.invoke(cli, ["mold", "check", str(out), "--json"])
     assert checked.exit_code == 0, checked.output
     assert json.loads(checked.output)["passed"]
+
+
+def _overhang_mm2(solid, limit_deg: float = 45.0) -> float:
+    """Area of the faces that hang over more than ``limit_deg`` from vertical, off the bed."""
+    v, f = solid.arrays()
+    t = v[f]
+    n = np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0])
+    area = 0.5 * np.linalg.norm(n, axis=1)
+    down = n[:, 2] / np.maximum(2.0 * area, 1e-30) < -np.cos(np.radians(limit_deg))
+    return float(area[down & (t[:, :, 2].mean(axis=1) > 0.5)].sum())
+
+
+def test_both_outer_halves_print_with_their_cavity_up(ms):
+    """Half b is half a's mirror image, so it prints turned the other way: laid on the same
+    side it had its cavity face on the bed and 1675 mm^2 of cavity to support."""
+    a, b = (next(p for p in ms.parts if p.name == f"outer-half-{s}") for s in "ab")
+    assert _overhang_mm2(b.solid) == pytest.approx(_overhang_mm2(a.solid), rel=1e-6)
+    for half in (a, b):
+        pull = np.asarray(half.pull_direction)
+        # the cavity faces the cast, against the pull: in the print frame that is up
+        print_rot = np.linalg.inv(half.placement)[:3, :3]
+        assert (print_rot @ -pull)[2] == pytest.approx(1.0)
