@@ -419,6 +419,13 @@ def probe(
         }
 
 
+#: A segment counts as settled when its curvature moves by less than this fraction of the
+#: stepped range between the two halves of the last quarter of the settle time.
+SETTLED_FRACTION = 0.02
+#: A fitted gain more than this factor off the model's is reported (a rig with bad readings).
+GAIN_MISMATCH = 2.0
+
+
 def calibrate(
     config: RigConfig,
     *,
@@ -454,6 +461,7 @@ def calibrate(
         du = np.linspace(-0.8 * room, 0.8 * room, levels)  # ticks, inside the limits
         sign = np.array([1.0 if c.side == "agonist" else -1.0 for c in rig.channels])
         q_means, track = [], np.zeros(len(rig.channels))
+        drift = 0.0  # per segment, once read
         for u in du:
             command = pre + sign * u
             end = time.perf_counter() + settle_s
@@ -468,6 +476,10 @@ def calibrate(
                     samples.append(est.q)  # the last quarter: settled
             if not samples:
                 raise HardwareError("calibration: no motion-capture frame while settling")
+            half = len(samples) // 2
+            if half:  # still moving: the two halves of the settled quarter differ
+                late = np.abs(np.mean(samples[half:], axis=0) - np.mean(samples[:half], axis=0))
+                drift = np.maximum(drift, late)
             q_means.append(np.mean(samples, axis=0))
             for i, (drv, cal) in enumerate(zip(station.drivers, station.calibrations, strict=True)):
                 err = abs(cal.to_ticks(drv.feedback()) - float(station.safety.last_command[i]))
@@ -479,7 +491,21 @@ def calibrate(
         resid = q - design @ coef
         ss = np.sum((q - q.mean(axis=0)) ** 2, axis=0)
         r2 = 1.0 - np.sum(resid**2, axis=0) / np.where(ss > 0, ss, np.nan)
+        span = np.abs(coef[0]) * float(np.ptp(u_m))  # the curvature range the steps covered
+        warnings = [
+            f"segment {i}: still moving when read ({d:.3g} rad within the last quarter of the "
+            f"settle time, {d / s_:.0%} of the range stepped): a longer --settle is needed"
+            for i, (d, s_) in enumerate(zip(np.broadcast_to(drift, span.shape), span, strict=True))
+            if d > SETTLED_FRACTION * s_
+        ]
+        warnings += [
+            f"segment {i}: gain {g:.4g} rad/m is {g / setup.static_gain:.2g}x the model's "
+            f"{setup.static_gain:.4g} rad/m; check the readings before using it"
+            for i, g in enumerate(coef[0])
+            if not 1 / GAIN_MISMATCH <= g / setup.static_gain <= GAIN_MISMATCH
+        ]
         return {
+            "warnings": warnings,
             "rig": config.name,
             "emulated": rig.world is not None,
             "plant": rig.world.plant.name if rig.world is not None else None,

@@ -168,3 +168,5 @@ def calibrate(config_path, emulate, levels, settle, plant, as_json) -> None:
     rows.append(("model gain", f"{result['model_gain_rad_per_m']:.2f} rad/m"))
     rows.append(("[control]", result["toml"]))
     emit_table(rows, title=f"hw calibrate: {result['rig']}")
+    for w in result["warnings"]:
+        click.echo(f"warning: {w}", err=True)

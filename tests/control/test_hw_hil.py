@@ -187,6 +187,15 @@ def test_calibrate_recovers_the_model_gain():
     np.testing.assert_allclose(gains, result["model_gain_rad_per_m"], rtol=0.2)
     assert min(result["r_squared"]) > 0.95
     assert max(result["tracking_error_ticks"].values()) < 5.0
+    assert result["warnings"] == []
+
+
+def test_calibrate_says_when_the_arm_had_no_time_to_settle():
+    """0.2 s is a fraction of the arm's response: the fit is a straight line through readings
+    taken mid-swing (R^2 = 1 with two levels) and its gain is far off; the result says so."""
+    result = calibrate(RIG, levels=2, settle_s=0.2)
+    assert any("still moving" in w for w in result["warnings"])
+    assert any("the model's" in w for w in result["warnings"])
 
 
 def test_calibrate_on_the_mujoco_arm_recovers_its_linear_gain():
