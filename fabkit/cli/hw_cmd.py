@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from fabkit.cli.common import json_option
+from fabkit.cli.common import FiniteFloat, json_option
 from fabkit.cli.output import emit_json, emit_table
 
 config_option = click.option(
@@ -49,7 +49,13 @@ def hw() -> None:
 )
 @click.option("--duration", default="10s", show_default=True, help="Wall-clock run time.")
 @click.option("--seed", default=0, show_default=True, help="Seed of the emulators' faults.")
-@click.option("--mocap-loss", default=0.0, show_default=True, help="Emulated frame loss (0-1).")
+@click.option(
+    "--mocap-loss",
+    type=FiniteFloat(),
+    default=0.0,
+    show_default=True,
+    help="Emulated motion-capture frame loss, a fraction in [0, 1).",
+)
 @plant_option
 @json_option
 def run(config_path, emulate, controller, duration, seed, mocap_loss, plant, as_json) -> None:
