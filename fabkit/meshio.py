@@ -351,6 +351,24 @@ def merge_exact(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
     return trimesh.Trimesh(unique, faces, process=False)
 
 
+def _check_binary_stl_size(source: Path) -> None:
+    """A binary STL (no leading ``solid``) holds 84 bytes and 50 per triangle its header
+    counts; a shorter or longer file was cut off or is not an STL."""
+    size = source.stat().st_size
+    with source.open("rb") as handle:
+        head = handle.read(84)
+    if head[:5].lower() == b"solid":
+        return  # ASCII (a binary header may also start with "solid": trimesh tells them apart)
+    if len(head) < 84:
+        raise ExportError(f"cannot load {source}: {size} bytes, too short for an STL")
+    count = int.from_bytes(head[80:84], "little")
+    if size != 84 + 50 * count:
+        raise ExportError(
+            f"cannot load {source}: a binary STL of {count} triangles has {84 + 50 * count} "
+            f"bytes, this file {size} (cut off or not an STL)"
+        )
+
+
 def load_mesh(path: str | os.PathLike[str], *, merge: bool = False) -> trimesh.Trimesh:
     """Load an STL (trimesh, ``process=False``) or 3MF file; ``merge`` joins equal vertices.
 
@@ -362,6 +380,8 @@ def load_mesh(path: str | os.PathLike[str], *, merge: bool = False) -> trimesh.T
         raise ExportError(f"cannot load {source}: unsupported suffix {suffix!r} (stl, 3mf)")
     if not source.is_file():
         raise ExportError(f"cannot load {source}: no such file")
+    if suffix == ".stl":
+        _check_binary_stl_size(source)
     try:
         if suffix == ".3mf":
             mesh = _read_3mf(source)

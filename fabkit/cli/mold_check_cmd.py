@@ -12,7 +12,8 @@ from fabkit.cli.output import emit_json
 @click.argument("directory", type=click.Path(exists=True, file_okay=False))
 @json_option
 def check(directory: str, as_json: bool) -> None:
-    """Re-read DIR (manifest.json and STLs) and run the nine mold checks; exit 2 on failure."""
+    """Re-read DIR (manifest.json and STLs) and run the nine mold checks on every pour (a later
+    pour in a mold of its own, e.g. the endplates, as POUR:CHECK); exit 2 on failure."""
     from fabkit.molds.export import load_and_check
 
     report = load_and_check(directory)

@@ -16,6 +16,7 @@ import trimesh
 
 from fabkit import meshio
 from fabkit.errors import ExportError
+from fabkit.solid import Solid
 
 NS_3MF = "{http://schemas.microsoft.com/3dmanufacturing/core/2015/02}"
 
@@ -331,3 +332,14 @@ def test_manifest_rejects_nan_and_unknown() -> None:
         meshio.manifest_bytes({"x": float("nan")})
     with pytest.raises(ExportError, match="object"):
         meshio.manifest_bytes({"x": object()})
+
+
+@pytest.mark.parametrize("keep", [0, 40, 84 + 50 * 3 + 7])
+def test_a_cut_off_binary_stl_says_so(tmp_path: Path, keep: int) -> None:
+    whole = tmp_path / "box.stl"
+    whole.write_bytes(meshio.export_bytes(Solid.box((1, 2, 3)).to_trimesh(), "stl"))
+    assert len(meshio.load_mesh(whole).faces) == 12
+    cut = tmp_path / "cut.stl"
+    cut.write_bytes(whole.read_bytes()[:keep])
+    with pytest.raises(ExportError, match=r"cut off|too short"):
+        meshio.load_mesh(cut)
