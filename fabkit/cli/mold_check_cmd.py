@@ -24,4 +24,16 @@ def check(directory: str, as_json: bool) -> None:
             click.echo(f"{'ok  ' if c.passed else 'FAIL'} {c.name:<22} {c.message}")
         for w in report.warnings:
             click.echo(f"warn {w['code']:<22} {w['message']}")
+    unreadable = [w["file"] for w in report.warnings if w["code"] in ("mesh", "sha256")]
+    if unreadable and report.failures:
+        # a broken or edited file, not a broken design: say which, before any generic remedy
+        from fabkit.molds.verify import MoldCheckError
+
+        error = MoldCheckError(
+            f"{directory}: {len(report.failures)} checks failed on files that are not as written "
+            f"({', '.join(sorted(set(unreadable)))})",
+            report,
+        )
+        error.hint = "re-export the mold set (fabkit mold export, or fabkit build --force)"
+        raise error
     report.raise_for_failures(directory, hint="add --json to list every check's value and limit")

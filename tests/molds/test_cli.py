@@ -130,3 +130,19 @@ def test_build_and_mold_check_run_the_later_pours_checks_too(tmp_path):
     checked = CliRunner().invoke(cli, ["mold", "check", str(out / "molds"), "--json"])
     assert checked.exit_code == 0, checked.output
     assert set(json.loads(checked.output)["checks"]) == names
+
+
+def test_mold_check_names_a_broken_file_not_the_design(exported, tmp_path):
+    import shutil
+
+    out, manifest = exported
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    part = copy / manifest["parts"][0]["file"]
+    data = part.read_bytes()
+    n = int.from_bytes(data[80:84], "little")  # drop a triangle: an open mesh
+    part.write_bytes(data[:80] + (n - 1).to_bytes(4, "little") + data[84 : 84 + 50 * (n - 1)])
+    result = CliRunner().invoke(cli, ["mold", "check", str(copy)])
+    assert result.exit_code == 2
+    assert f"not as written ({manifest['parts'][0]['file']})" in result.output
+    assert "re-export the mold set" in result.output and "report the design" not in result.output
