@@ -67,14 +67,14 @@ def test_evaluate_reports_ours_beside_the_thesis():
     r = run("fish", "evaluate", "--duration", "2")
     assert r.exit_code == 0 and "thesis 0.235 m/s" in r.output
     r = CliRunner().invoke(main, ["fish", "evaluate", "--duration", "-3"])
-    assert r.exit_code == 2 and "error: duration_s" in r.output
+    assert r.exit_code == 2 and "error: --duration = '-3': must be > 0" in r.output
 
 
 def test_bad_input_is_one_line():
     r = CliRunner().invoke(main, ["fish", "swim", "--duration", "2", "--yaw", "5"])
     assert r.exit_code == 2
     r = CliRunner().invoke(main, ["fish", "swim", "--duration", "-1"])
-    assert r.exit_code == 2 and "error: duration" in r.output
+    assert r.exit_code == 2 and "error: --duration = '-1': must be > 0" in r.output
     r = CliRunner().invoke(main, ["fish", "depth", "--steps", "80"])
     assert r.exit_code == 2 and "error:" in r.output
 
