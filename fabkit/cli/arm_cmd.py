@@ -141,6 +141,8 @@ def plan(
 
     env = load_environment(env_path)
     _, model = _model(segment, count, effector, q_limit, env)
+    if not env.goals:
+        raise ValidationError(f"--env = {env_path}: the environment has no goals to plan")
     if goal.isdigit():  # people count goals from 1, as the file's default names do
         number = int(goal)
         if not 1 <= number <= len(env.goals):
@@ -150,8 +152,6 @@ def plan(
                 value=goal,
             )
         goal = number - 1
-    if not env.goals:
-        raise ValidationError(f"--env = {env_path}: the environment has no goals to plan")
     plans = plan_goals(model.kinematics(), model.hull(), env, goal)
     _write_plots(env, plans, model, plot_path, gif_path, force)
     data = {

@@ -91,3 +91,18 @@ def test_cli_arm_plan_reports_table_7_1_columns(tmp_path):
         assert {"solve_time_s", "position_error_m", "rotation_error_rad", "contacts"} <= set(wp)
     assert goal["summary"]["final_position_error_m"] < 1e-4
     assert (tmp_path / "p.png").is_file()
+
+
+def test_cli_arm_plan_counts_goals_from_one_and_refuses_what_is_not_there(tmp_path):
+    from pathlib import Path
+
+    maze = Path(__file__).resolve().parents[2] / "examples" / "maze.json"
+    n = len(json.loads(maze.read_text())["goals"])
+    result = CliRunner().invoke(cli, ["arm", "plan", "--env", str(maze), "--goal", str(n + 1)])
+    assert result.exit_code == 2 and f"has goals 1 to {n}" in result.output
+    empty = tmp_path / "empty.json"
+    data = json.loads(maze.read_text())
+    data["goals"] = []
+    empty.write_text(json.dumps(data))
+    result = CliRunner().invoke(cli, ["arm", "plan", "--env", str(empty), "--goal", "1"])
+    assert result.exit_code == 2 and "has no goals to plan" in result.output
