@@ -199,14 +199,7 @@ class Solid:
         tris = np.array(faces, dtype=np.uint32, order="C", copy=True)
         mesh = m3d.Mesh(vert_properties=verts, tri_verts=tris)
         mesh.merge()
-        try:
-            manifold = m3d.Manifold(mesh)
-        except _KERNEL_ERRORS as err:  # manifold3d 4 raises where 3 set a status
-            raise GeometryError(f"{what} is not a closed solid ({err})") from None
-        status = manifold.status()
-        if status != m3d.Error.NoError:
-            raise GeometryError(f"{what} is not a closed solid ({status.name})")
-        return Solid(manifold)
+        return _closed_solid(mesh, what)
 
     @staticmethod
     def from_arrays64(vertices: np.ndarray, faces: np.ndarray, what: str = "mesh") -> Solid:
@@ -214,14 +207,7 @@ class Solid:
         index (as :meth:`arrays` returns them); raises GeometryError unless it is closed."""
         verts = np.array(vertices, dtype=np.float64, order="C", copy=True)
         tris = np.array(faces, dtype=np.uint64, order="C", copy=True)
-        try:
-            manifold = m3d.Manifold(m3d.Mesh64(vert_properties=verts, tri_verts=tris))
-        except _KERNEL_ERRORS as err:
-            raise GeometryError(f"{what} is not a closed solid ({err})") from None
-        status = manifold.status()
-        if status != m3d.Error.NoError:
-            raise GeometryError(f"{what} is not a closed solid ({status.name})")
-        return Solid(manifold)
+        return _closed_solid(m3d.Mesh64(vert_properties=verts, tri_verts=tris), what)
 
     # ---- algebra ------------------------------------------------------------------------
     def __add__(self, other: Solid) -> Solid:
@@ -345,18 +331,14 @@ class Solid:
     def shell_volumes(self) -> np.ndarray:
         """Signed volume (mm^3) of each closed surface of this solid: outer surfaces positive,
         the surfaces of voids inside negative (any kernel version)."""
-        verts, faces = self._arrays64()
-        labels = _shell_labels(len(verts), faces)
-        return _shell_volumes(verts, faces, labels)
+        return self._shells()[3]
 
     def without_slivers(self, tol: float = 1e-3) -> Solid:
         """This solid without closed surfaces enclosing under ``tol`` mm^3 (hairline shells and
         voids left by booleans along coincident faces); everything else is kept as it is."""
         if self.is_empty:
             return self
-        verts, faces = self._arrays64()
-        labels = _shell_labels(len(verts), faces)
-        volumes = _shell_volumes(verts, faces, labels)
+        verts, faces, labels, volumes = self._shells()
         keep = np.abs(volumes) >= tol
         if keep.all():
             return self
@@ -441,12 +423,14 @@ class Solid:
         faces = np.asarray(mesh.tri_verts, dtype=np.int64)
         return verts, faces
 
-    def _arrays64(self) -> tuple[np.ndarray, np.ndarray]:
-        """Like :meth:`arrays`, at the kernel's double precision (``arrays`` goes through the
-        float32 mesh)."""
+    def _shells(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``(vertices, faces, shell label per vertex, signed volume per shell)`` at the
+        kernel's double precision (:meth:`arrays` goes through the float32 mesh)."""
         mesh = self.manifold.to_mesh64()
         verts = np.asarray(mesh.vert_properties, dtype=np.float64)[:, :3]
-        return verts, np.asarray(mesh.tri_verts, dtype=np.int64)
+        faces = np.asarray(mesh.tri_verts, dtype=np.int64)
+        labels = _shell_labels(len(verts), faces)
+        return verts, faces, labels, _shell_volumes(verts, faces, labels)
 
     def to_trimesh(self):
         """A ``trimesh.Trimesh`` view (``process=False``: vertices and faces kept as made)."""
@@ -454,6 +438,19 @@ class Solid:
 
         verts, faces = self.arrays()
         return trimesh.Trimesh(vertices=verts, faces=faces, process=False)
+
+
+def _closed_solid(mesh: m3d.Mesh | m3d.Mesh64, what: str) -> Solid:
+    """The solid of ``mesh``, or GeometryError unless it is a closed, oriented manifold
+    (manifold3d 4 raises where 3 sets a status: both are caught)."""
+    try:
+        manifold = m3d.Manifold(mesh)
+    except _KERNEL_ERRORS as err:
+        raise GeometryError(f"{what} is not a closed solid ({err})") from None
+    status = manifold.status()
+    if status != m3d.Error.NoError:
+        raise GeometryError(f"{what} is not a closed solid ({status.name})")
+    return Solid(manifold)
 
 
 def _shell_labels(n_vertices: int, faces: np.ndarray) -> np.ndarray:

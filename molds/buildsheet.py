@@ -262,31 +262,32 @@ def _filler_of(ms: MoldSet, material: str) -> tuple[Material, float] | None:
     return get_material(filler), float(ratio)
 
 
-def pour_density_kg_m3(ms: MoldSet, pour) -> float:
+def pour_density_kg_m3(ms: MoldSet, pour, target: float | None = None) -> float:
     """The density ``pour`` goes in at: its rubber's, or the mix's where the design fills it
-    with a light filler at its mass ratio (the fish tail's bubble-filled body)."""
+    with a light filler (the fish tail's bubble-filled body), at the design's mass ratio or at
+    the ``target`` density."""
     mat = get_material(pour.material)
     filled = _filler_of(ms, pour.material)
     if filled is None:
         return mat.density_kg_m3
-    return filler_mix(1.0, mat, filled[0], mass_ratio=filled[1]).density_kg_m3
+    return filler_mix(1.0, mat, filled[0], **_mix_by(filled, target)).density_kg_m3
+
+
+def _mix_by(filled: tuple[Material, float], target: float | None) -> dict[str, float]:
+    """How :func:`filler_mix` splits a filled pour: by ``target`` density, else by the
+    design's mass ratio."""
+    return {"target_density_kg_m3": target} if target is not None else {"mass_ratio": filled[1]}
 
 
 def _pour_sheet(ms: MoldSet, pour, overfill: float, target: float | None) -> PourSheet:
     mat = get_material(pour.material)
     filled = _filler_of(ms, pour.material)
     volume = pour.volume_mm3
+    density = pour_density_kg_m3(ms, pour, target)
+    total = _grams(volume, density) * (1 + overfill)
     filler = None
-    if filled is None:
-        density = mat.density_kg_m3
-        total = _grams(volume, density) * (1 + overfill)
-    else:
-        kwargs = (
-            {"target_density_kg_m3": target} if target is not None else {"mass_ratio": filled[1]}
-        )
-        density = filler_mix(1.0, mat, filled[0], **kwargs).density_kg_m3
-        total = _grams(volume, density) * (1 + overfill)
-        filler = filler_mix(total, mat, filled[0], **kwargs)
+    if filled is not None:
+        filler = filler_mix(total, mat, filled[0], **_mix_by(filled, target))
     rubber_g = filler.rubber_g if filler is not None else total
     if mat.mix_ratio_by_mass is not None:
         mix = tuple(1000.0 * m for m in mix_masses(mat, rubber_g / 1000.0))

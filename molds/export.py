@@ -33,7 +33,7 @@ from fabkit.solid import Solid
 
 from . import REGISTRY, get_process
 from .base import CAST_STAGE, MoldPart, MoldSet, OpenFace, Pour
-from .buildsheet import pour_density_kg_m3
+from .buildsheet import G_PER_KG_M3_MM3, pour_density_kg_m3
 from .features import MoldFeatures
 from .verify import VerificationReport, verify
 
@@ -130,7 +130,7 @@ def package_files(ms: MoldSet) -> tuple[dict[str, bytes], dict[str, Any]]:
         fname = f"pours/{p.order:02d}-{p.name}.stl"
         files[fname] = export_bytes(p.solid.for_stl().to_trimesh(), "stl")
         # the mass as poured: a bubble-filled rubber is lighter than the rubber (as BUILD.md)
-        mass = p.volume_mm3 * pour_density_kg_m3(ms, p) * 1e-6
+        mass = p.volume_mm3 * pour_density_kg_m3(ms, p) * G_PER_KG_M3_MM3
         pours.append(
             p.to_dict() | {"mass_g": mass, "file": fname, "sha256": sha256_hex(files[fname])}
         )
