@@ -145,7 +145,10 @@ class MoldPart:
 class Pour:
     """One pour, in order: a material filling ``solid`` (assembled frame of ``stage``, +z up).
     ``removed`` names the stage's parts taken out before it (the core model and the lid before
-    the wax goes into the rubber core mold); every other part of the stage is in place."""
+    the wax goes into the rubber core mold); every other part of the stage is in place.
+    ``upside_down``: the stage is turned over (180 deg about x) for this pour, so up is -z of
+    its frame (the rubber core mold is poured onto the plate that lies on top as the wax goes
+    in)."""
 
     name: str
     material: str
@@ -154,6 +157,12 @@ class Pour:
     stage: str = CAST_STAGE
     notes: str = ""
     removed: tuple[str, ...] = ()
+    upside_down: bool = False
+
+    @property
+    def up(self) -> np.ndarray:
+        """The pour's 4x4 turn from its stage's frame into one with +z up."""
+        return np.diag([1.0, -1.0, -1.0, 1.0]) if self.upside_down else np.eye(4)
 
     @property
     def volume_mm3(self) -> float:
@@ -176,6 +185,7 @@ class Pour:
             "mass_g": self.mass_g,
             "notes": self.notes,
             "removed": list(self.removed),
+            "upside_down": self.upside_down,
         }
 
 

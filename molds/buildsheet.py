@@ -66,7 +66,7 @@ __all__ = [
 ]
 
 #: Extra mix per pour, as a fraction of the cast mass. The thesis states no figure; this covers
-#: what stays on the cup walls and the stirrer, the spout and vents that fill last, and
+#: what stays on the cup walls and the stirrer, the last of a pour that will not leave the cup, and
 #: degassing losses, for hand-mixed pours of 5-1000 g (our choice, a common casting allowance).
 OVERFILL = 0.10
 
@@ -543,7 +543,7 @@ def build_markdown(sheet: BuildSheet) -> str:
         "",
         "## Pours",
         "",
-        f"Mix masses include a {pct} overfill (cup walls, stirrer, spout and vents).",
+        f"Mix masses include a {pct} overfill (cup walls, stirrer, degassing).",
         "",
         "| # | pour | stage | material | volume [ml] | density [g/cm^3] | mass [g] | "
         "part A [g] | part B [g] | filler [g] | total to mix [g] | pot life [min] | "

@@ -267,6 +267,7 @@ def _mold_set_from_manifest(
             e.get("stage", CAST_STAGE),
             e.get("notes", ""),
             tuple(e.get("removed", ())),
+            e.get("upside_down", False) is True,
         )
         for e in manifest.get("pours", [])
         if "file" in e  # sets written before the pours were

@@ -2,9 +2,8 @@
 
 All lengths are millimetres. The features are the ones every printed mold of thesis 3.3 needs:
 walls, printer clearance, conical alignment keys on the split plane (Fig. 3-11 C: "combine
-bottom mold, top mold and wax core using pins"), a pour spout and vents at the cavity's highest
-points, draft on sliding faces, clamp ears with screw holes ("alignment pins and screws",
-Process 3.3 step 5), the split plane and the printer bed.
+bottom mold, top mold and wax core using pins"), draft on sliding faces, clamp ears with screw
+holes ("alignment pins and screws", Process 3.3 step 5), the split plane and the printer bed.
 """
 
 from __future__ import annotations
@@ -22,9 +21,6 @@ from fabkit.solid import DEFAULT_SEGMENTS, Solid, turn_to_z
 #: Features added to a part reach this far into it so the union fuses them (touching faces
 #: alone may leave separate shells).
 EMBED_MM = 0.5
-
-#: Vertices within this distance (mm) of a component's top count as its highest points.
-TOP_TOL_MM = 1e-3
 
 
 @dataclass(frozen=True)
@@ -45,9 +41,6 @@ class MoldFeatures(Params):
     key_tip_ratio: float = param(
         0.5, lo=0.1, hi=1.0, doc="key tip diameter / base diameter (cone taper)"
     )
-    spout_diameter: float = param(10.0, "mm", lo=1.0, hi=100.0, doc="pour funnel top diameter")
-    spout_throat: float = param(3.0, "mm", lo=0.5, hi=50.0, doc="pour funnel throat diameter")
-    vent_diameter: float = param(2.0, "mm", lo=0.3, hi=20.0, doc="vent hole diameter")
     draft_angle: float = param(1.0, "deg", lo=0.0, hi=15.0, doc="draft wanted on sliding faces")
     seat_depth: float = param(
         5.0, "mm", lo=0.5, hi=100.0, doc="how far core seats hold a rod beyond the cast"
@@ -80,8 +73,6 @@ class MoldFeatures(Params):
         return 2.0 * self.wall + (self.key_diameter + 2 * self.clearance if self.key_count else 0)
 
     def rules(self) -> Iterator[ValidationError]:
-        if self.spout_throat >= self.spout_diameter:
-            yield self.fail("spout_throat", f"must be under spout_diameter {self.spout_diameter:g}")
         if self.screw_diameter >= self.ear_thickness * 4 and self.ear_length > 0:
             yield self.fail("screw_diameter", "is too large for the clamp ears")
         if self.ear_length > 0 and self.ear_length < self.screw_diameter + 2 * 0.8:
@@ -189,67 +180,6 @@ def key_solids(
         keys.append(key)
         sockets.append(socket)
     return Solid.union_all(keys), Solid.union_all(sockets)
-
-
-# ---- pour spout and vents -------------------------------------------------------------------
-
-
-def highest_points(solid: Solid, up: Sequence[float] = (0.0, 0.0, 1.0)) -> list[np.ndarray]:
-    """The highest point of each connected region of ``solid`` for the pour direction ``up``
-    (the centroid of the vertices within :data:`TOP_TOL_MM` of the region's top): where air
-    collects and a vent must start."""
-    u = np.asarray(up, float) / np.linalg.norm(up)
-    out = []
-    for comp in solid.components():
-        verts, _ = comp.arrays()
-        h = verts @ u
-        top = verts[h >= h.max() - TOP_TOL_MM]
-        out.append(top.mean(axis=0))
-    return out
-
-
-def vent_solids(
-    points: Iterable[np.ndarray], z_top: float, f: MoldFeatures, segments: int = 16
-) -> Solid:
-    """Vertical vent holes of ``f.vent_diameter`` from each point (reaching 0.1 mm below it so
-    the hole opens into the cavity) up to ``z_top``."""
-    vents = []
-    for p in points:
-        h = z_top - (p[2] - 0.1)
-        if h > 0:
-            vents.append(
-                Solid.cylinder(
-                    f.vent_diameter / 2, h, base=(p[0], p[1], p[2] - 0.1), segments=segments
-                )
-            )
-    return Solid.union_all(vents)
-
-
-def spout_solid(
-    x: float, y: float, z_bottom: float, z_top: float, f: MoldFeatures, segments: int = 32
-) -> Solid:
-    """A pour funnel: a throat from ``z_bottom`` widening to ``f.spout_diameter`` at
-    ``z_top`` (a cone frustum; 0.1 mm below ``z_bottom`` so it opens into the cavity)."""
-    return Solid.cylinder(
-        f.spout_throat / 2,
-        z_top - z_bottom + 0.1,
-        base=(x, y, z_bottom - 0.1),
-        radius_top=f.spout_diameter / 2,
-        segments=segments,
-    )
-
-
-def spout_position(region: m3d.CrossSection, f: MoldFeatures) -> tuple[float, float] | None:
-    """A funnel throat position inside ``region`` (the cavity's top section) with the throat
-    fully inside it: the vertex of the eroded region nearest the region's bounds centre."""
-    eroded = region.offset(-(f.spout_throat / 2 + 0.1), m3d.JoinType.Round)
-    if eroded.is_empty():
-        return None
-    b = region.bounds()
-    centre = np.array([(b[0] + b[2]) / 2, (b[1] + b[3]) / 2])
-    pts = np.vstack([np.asarray(p) for p in eroded.to_polygons()])
-    best = pts[np.argmin(np.linalg.norm(pts - centre, axis=1))]
-    return float(best[0]), float(best[1])
 
 
 # ---- clamp ears -----------------------------------------------------------------------------

@@ -5,9 +5,10 @@ Two stages, both in the pour frame (+z up; for a one-sided design the chambers p
 the stiffer constraint layer can be poured last, on top):
 
 - ``core-mold`` (steps A-B): the printed core model (chambers plus the support-rod passages,
-  which run on through the end walls into the core seats) in a printed box with a lid carrying a
-  pour spout and vents; the Mold Star 30 rubber mold cast around it (thesis footnote 14), into
-  which the beeswax core is poured around the carbon rod.
+  which run on through the end walls into the core seats) standing on a printed plate in a
+  printed frame; the Mold Star 30 rubber mold cast around it (thesis footnote 14) in two halves
+  split on the rods' axes, so that the model and then the wax core with its rod lift out;
+  the beeswax core is poured into it around the carbon rod.
 - ``cast`` (steps C-H): the outer mold split on the plane through the rod axis into a bottom
   (carrying the pleats or ribs) and a top cover, both with half core seats holding the rod,
   conical alignment keys and clamp ears; one wax core and rod per chamber inside; the soft-body
@@ -215,7 +216,7 @@ def make(
     # part (the cut wax plus the rod would be pieces a hair apart, and the rod at its own
     # size would share the passage's surface); the rubber then grips the rod by that hair
     # (plus the wells over faces below the rubber's top: core_layout)
-    core_parts, core_pour = _core_mold_stage(
+    core_parts, core_pours = _core_mold_stage(
         [*(w.whole_in_core_mold for w in waxes), *wells],
         [grown_rod(r[0], -WAX_ROD_GAP_MM, segments).transform(move_of[r[2]]) for r in rods],
         f,
@@ -229,15 +230,15 @@ def make(
     wax_poured = Solid.union_all(w.poured for w in waxes)
     pours = [
         *trays.pours,
-        core_pour,
+        *core_pours,
         Pour(
             "wax-core",
             WAX,
             wax_poured,
-            2,
+            3,
             CORE_STAGE,
             "around the support rod(s)",
-            removed=("core-model", "core-mold-lid"),
+            removed=("core-mold-plate", "core-model", "core-mold-frame"),
         ),
     ]
     filler = getattr(actuator.params, "filler_material", None)
@@ -254,7 +255,7 @@ def make(
                 "+".join(p.name for p, _ in layer),
                 material,
                 Solid.union_all(s for _, s in layer),
-                3 + i,
+                4 + i,
                 CAST_STAGE,
                 f"{names}: {when}{mix}",
             )
@@ -283,7 +284,7 @@ def make(
         layers,
         wax_poured,
         rods,
-        core_pour,
+        core_pours,
         z_split,
         pieces,
         plugs,

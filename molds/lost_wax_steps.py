@@ -6,14 +6,17 @@ Split from :mod:`fabkit.molds.lost_wax` to keep each module to one job.
 
 from __future__ import annotations
 
+import manifold3d as m3d
 import numpy as np
 
+from fabkit.errors import GeometryError
 from fabkit.materials import get_material
 from fabkit.solid import Solid
 from fabkit.units import mm3_to_ml
 
 from .base import MoldPart, Pour, Step
-from .features import MoldFeatures, highest_points, spout_position, spout_solid, vent_solids
+from .features import MoldFeatures
+from .openings import OPENING_PROBE_MM
 
 #: Stage name of the core-making assembly (steps A-B).
 CORE_STAGE = "core-mold"
@@ -25,95 +28,167 @@ WAX = "beeswax"
 ROD = "carbon-fiber-rod"
 
 
+#: The core model's registration bosses stand this far into the plate (mm).
+BOSS_MM = 1.0
+#: The plate's rim around the frame, which locates the frame on it, is this tall (mm).
+RIM_MM = 3.0
+#: A rod lies level in the core mold when its ends differ in height by at most this (mm).
+LEVEL_ROD_TOL_MM = 1e-3
+
+
 def _core_mold_stage(chambers, rod_solids, f: MoldFeatures):
-    """Steps A-B: core model, box, lid (spout and vents) and the rubber core mold, in the
-    actuator frame (the chambers' far faces flush with the rubber's top, open for the wax)."""
+    """Steps A-B in the core mold frame (+z up as the wax is poured; the cores' far faces at
+    the rubber's top, open for the wax). The rubber core mold is two halves split on the
+    rods' axes (one level, so every rod must lie at it): one piece would lock the core model,
+    and the wax core after it, by the rod running through closed tunnels between the wax
+    pieces and past the core's ends. Both halves come off along +z.
+
+    Made upside down, open-topped: the core model stands on the plate far faces down, its
+    registration bosses (its top outline, :data:`BOSS_MM` tall) in the plate's recesses; the
+    frame (walls only) stands in the plate's rim; the top half is poured to the rods' axes,
+    then the bottom half to the frame's rim. Turned over, the plate, top half and core model
+    come off; the rods are laid into the bottom half's grooves, whose blind ends and the top
+    half's register the halves, and the wax is poured with the frame off (a PLA frame would
+    soften at the wax's pour temperature). Returns the parts and the two rubber pours."""
     model = Solid.union_all([*chambers, *rod_solids])
     lo, hi = model.bounds
-    s = f.core_mold_wall
-    s_lo, s_hi = lo - s, np.array([hi[0] + s, hi[1] + s, hi[2]])
+    s, w, c = f.core_mold_wall, f.wall, f.clearance
+    top_z = float(hi[2])
+    s_lo, s_hi = lo - s, np.array([hi[0] + s, hi[1] + s, top_z])
+    # the bosses: the far faces' outline carried up into the plate
+    outline = model.manifold.slice(top_z - OPENING_PROBE_MM)
+    boss = Solid.extrude(
+        list(outline.to_polygons()), BOSS_MM + OPENING_PROBE_MM, offset=top_z - OPENING_PROBE_MM
+    )
+    recess = Solid.extrude(
+        list(outline.offset(c, m3d.JoinType.Round).to_polygons()),
+        BOSS_MM + c + 1.0,
+        offset=top_z - 1.0,
+    )
+    model = model + boss
     rubber_space = Solid.box_between(s_lo, s_hi)
     rubber = rubber_space - model
-    w = f.wall
-    box = Solid.box_between(s_lo - w, (s_hi[0] + w, s_hi[1] + w, s_hi[2])) - rubber_space
-    lid = Solid.box_between(
-        (s_lo[0] - w, s_lo[1] - w, s_hi[2]), (s_hi[0] + w, s_hi[1] + w, s_hi[2] + w)
+    lower = _below_the_rods(rod_solids, s_lo, s_hi, float(lo[2]))
+    bottom_half, top_half = rubber & lower, rubber - lower
+    f_lo = np.array([s_lo[0] - w, s_lo[1] - w, s_lo[2]])
+    f_hi = np.array([s_hi[0] + w, s_hi[1] + w, top_z])
+    frame = Solid.box_between(f_lo, f_hi) - rubber_space
+    r_lo, r_hi = f_lo - (c + w), f_hi + (c + w)
+    plate = Solid.box_between((r_lo[0], r_lo[1], top_z), (r_hi[0], r_hi[1], top_z + w))
+    rim = Solid.box_between((r_lo[0], r_lo[1], top_z - RIM_MM), (r_hi[0], r_hi[1], top_z + 0.5))
+    rim = rim - Solid.box_between(
+        (f_lo[0] - c, f_lo[1] - c, top_z - RIM_MM - 1.0), (f_hi[0] + c, f_hi[1] + c, top_z)
     )
-    top_z = float(s_hi[2])
-    section = rubber.manifold.slice(top_z - 0.5)
-    spout_xy = spout_position(section, f)
-    holes = []
-    if spout_xy is not None:
-        holes.append(spout_solid(*spout_xy, top_z, top_z + w, f))
-        vents = _vent_points(rubber, section, spout_xy, f)
-        holes.append(vent_solids(vents, top_z + w + 0.1, f))
-    lid = lid.cut_all(holes)
+    plate = (plate + rim) - recess
+    split = ", ".join(sorted({f"{z:.2f}" for z in _rod_axes(rod_solids)})) or "none"
+    upper, lower_name = "core-mold-rubber-top", "core-mold-rubber-bottom"
     parts = [
         MoldPart.from_assembled(
-            "core-mold-lid",
-            lid,
+            "core-mold-plate",
+            plate,
             "core-mold",
             PRINT_MATERIAL,
             pull=(0, 0, 1),
             order=1,
             stage=CORE_STAGE,
-            notes="holds the core model; pour spout and vents",
+            notes="the core model stands on it far faces down, in its recesses; its rim "
+            "locates the frame",
+        ),
+        MoldPart.from_assembled(
+            upper,
+            top_half,
+            "core-mold",
+            CORE_MOLD_MATERIAL,
+            pull=(0, 0, 1),
+            order=2,
+            stage=CORE_STAGE,
+            notes=f"from the rods' axes (z = {split} mm) up; poured first, upside down",
         ),
         MoldPart.from_assembled(
             "core-model",
             model,
             "core-mold",
             PRINT_MATERIAL,
-            order=2,
-            stage=CORE_STAGE,
-            notes="printed positive of the wax core with the rod passage; peeled out of the rubber",
-        ),
-        MoldPart.from_assembled(
-            "core-mold-rubber",
-            rubber,
-            "core-mold",
-            CORE_MOLD_MATERIAL,
             pull=(0, 0, 1),
             order=3,
             stage=CORE_STAGE,
-            notes="cast around the core model (step A)",
+            notes="printed positive of the wax core with its rod and registration bosses; "
+            "print it solid (100 % infill) so it does not float in the rubber",
         ),
         MoldPart.from_assembled(
-            "core-mold-box",
-            box,
+            lower_name,
+            bottom_half,
+            "core-mold",
+            CORE_MOLD_MATERIAL,
+            pull=(0, 0, 1),
+            order=4,
+            stage=CORE_STAGE,
+            notes="below the rods' axes, with their grooves; poured second",
+        ),
+        MoldPart.from_assembled(
+            "core-mold-frame",
+            frame,
             "core-mold",
             PRINT_MATERIAL,
             stage=CORE_STAGE,
+            notes="walls only, open at both ends; off for the wax pour",
         ),
     ]
-    pour = Pour("core-mold-rubber", CORE_MOLD_MATERIAL, rubber, 1, CORE_STAGE, "step A")
-    return parts, pour
-
-
-def _vent_points(cavity: Solid, section, spout_xy, f: MoldFeatures) -> list[np.ndarray]:
-    """A vent at the highest region of each connected part of the cavity, as far from the spout
-    as the section allows (air is pushed away from the incoming pour)."""
-    import manifold3d as m3d
-
-    out = []
-    eroded = section.offset(-(f.vent_diameter / 2 + 0.1), m3d.JoinType.Round)
-    pts = (
-        np.vstack([np.asarray(p) for p in eroded.to_polygons()]) if not eroded.is_empty() else None
+    pours = (
+        Pour(
+            upper,
+            CORE_MOLD_MATERIAL,
+            top_half,
+            1,
+            CORE_STAGE,
+            "step A, on the plate around the core model, to the rods' axes",
+            removed=(upper, lower_name),
+            upside_down=True,
+        ),
+        Pour(
+            lower_name,
+            CORE_MOLD_MATERIAL,
+            bottom_half,
+            2,
+            CORE_STAGE,
+            "step A, on the cured top half, to the frame's rim",
+            removed=(lower_name,),
+            upside_down=True,
+        ),
     )
-    for top in highest_points(cavity):
-        if pts is None:
-            continue
-        far = pts[np.argmax(np.linalg.norm(pts - np.asarray(spout_xy), axis=1))]
-        out.append(np.array([far[0], far[1], top[2]]))
-    # one vent per (x, y), from the lowest start: coaxial vents of one diameter are one hole,
-    # and the union of many (one per enclosed section of a fish tail) meshes their common wall
-    # as fans of slivers that the lid's top face cut into float32-coincident vertices
-    lowest: dict[tuple[float, float], np.ndarray] = {}
-    for p in out:
-        key = (float(p[0]), float(p[1]))
-        if key not in lowest or p[2] < lowest[key][2]:
-            lowest[key] = p
-    return list(lowest.values())
+    return parts, pours
+
+
+def _rod_axes(rod_solids) -> list[float]:
+    """Each rod's axis height in the core mold; a rod must lie level there (the rubber splits
+    on its axis)."""
+    out = []
+    for rod in rod_solids:
+        verts = rod.arrays()[0]
+        centred = verts - verts.mean(axis=0)
+        axis = np.linalg.svd(centred, full_matrices=False)[2][0]  # a long rod's axis
+        rise = abs(float(axis[2])) * float(np.ptp(centred @ axis))
+        if rise > LEVEL_ROD_TOL_MM:
+            raise GeometryError(
+                f"a support rod runs {rise:.2f} mm up and down in the core mold; the rubber "
+                "core mold splits on level rods' axes only"
+            )
+        lo, hi = rod.bounds
+        out.append(float(lo[2] + hi[2]) / 2)
+    return out
+
+
+def _below_the_rods(rod_solids, s_lo, s_hi, model_bottom: float) -> Solid:
+    """The region under the split: below the rods' axes, or, with no rod, below the core
+    model. The top half is poured to that level, so every rod must lie at it."""
+    axes = _rod_axes(rod_solids)
+    z = min(axes, default=model_bottom)
+    if axes and max(axes) - z > LEVEL_ROD_TOL_MM:
+        raise GeometryError(
+            f"the support rods lie at z = {', '.join(f'{a:.2f}' for a in axes)} mm in the core "
+            "mold; the rubber core mold is poured to one level, through every rod's axis"
+        )
+    return Solid.box_between(s_lo - 1.0, (s_hi[0] + 1.0, s_hi[1] + 1.0, z))
 
 
 def _closing_pour(layers, inserts) -> list[int]:
@@ -169,7 +244,7 @@ def _steps(
     layers,
     wax,
     rods,
-    core_pour,
+    core_pours,
     z_split,
     pieces,
     plugs,
@@ -188,6 +263,7 @@ def _steps(
     parts made beforehand in the tray (molds.trays)."""
     bw = get_material(WAX)
     cm = get_material(CORE_MOLD_MATERIAL)
+    top_pour, bottom_pour = core_pours
     wax_ml = mm3_to_ml(wax.volume)
     wax_g = wax.volume * bw.density_kg_m3 * 1e-6
     rod_txt = (
@@ -203,25 +279,41 @@ def _steps(
     with_cores = [p.name for (p, _), k in zip(placed, placing, strict=True) if k == 0]
     steps = [
         *_premade_steps(premade),
-        (f"Mix and degas {cm.name} for the rubber core mold.", "3.3 step 1"),
+        (f"Mix and degas {cm.name} for the top half of the rubber core mold.", "3.3 step 1"),
         (
-            f"Print the core model, box and lid; pour {mm3_to_ml(core_pour.volume_mm3):.1f} ml "
-            f"of {cm.name} through the lid's spout and let it cure; remove lid and core model "
-            "(Fig. 3-11 A).",
+            "Print the core model solid (100 % infill, so that it sinks in the rubber), the "
+            "plate and the frame. Stand the core model far faces down in the plate's recesses "
+            f"and the frame in the plate's rim; pour {mm3_to_ml(top_pour.volume_mm3):.1f} ml "
+            f"of {cm.name} around it, up to the rods' axes {_level(top_pour)} mm above the "
+            "plate, and let it cure (Fig. 3-11 A).",
             "3.3 step 2",
         ),
-        (f"Lay the carbon-fibre support rod(s) ({rod_txt}) into the rubber mold.", "3.3 step 3"),
+        (
+            "Spray mold release on the cured rubber (silicone sticks to silicone); pour "
+            f"{mm3_to_ml(bottom_pour.volume_mm3):.1f} ml of {cm.name} on it, to the frame's "
+            "rim, and let it cure.",
+            "3.3 step 2",
+        ),
+        (
+            "Turn the core mold over; lift off the plate and the top half, take out the core "
+            "model, and push the bottom half out of the frame (a PLA frame would soften at "
+            f"the wax's temperature). Lay the carbon-fibre support rod(s) ({rod_txt}) into the "
+            "bottom half's grooves and close the top half on them: the rods' ends, in blind "
+            "grooves of both halves, register them.",
+            "3.3 step 3",
+        ),
         (
             f"Heat {bw.name} (melts at {bw.melt_temperature_c:g} degC) to "
-            f"{bw.pour_temperature_c:g} degC and the mold to the same temperature; inject "
-            f"{wax_ml:.1f} ml ({wax_g:.1f} g) with a syringe, topping up while it shrinks"
+            f"{bw.pour_temperature_c:g} degC and the closed rubber mold to the same "
+            f"temperature; inject {wax_ml:.1f} ml ({wax_g:.1f} g) with a syringe, topping up "
+            "while it shrinks"
             + (
                 f"; fill each pocket only up to its face, the {wells} below the rubber's top "
                 "through their wells"
                 if wells
                 else ""
             )
-            + "; demold when cool (Fig. 3-11 B).",
+            + "; when cool, lift off the top half and the wax core(s) (Fig. 3-11 B).",
             "3.3 step 4",
         ),
         (
@@ -286,6 +378,12 @@ def _steps(
         ("Glue silicone tubing into the inlet(s) (Fig. 3-11 H).", "3.3 step 13"),
     ]
     return [Step(i + 1, text, section) for i, (text, section) in enumerate(steps)]
+
+
+def _level(top_pour) -> str:
+    """How high the top half stands on the plate (its pour's depth, as poured upside down)."""
+    lo, hi = top_pour.solid.bounds
+    return f"{float(hi[2] - lo[2]):.1f}"
 
 
 def _rod_radius(rod: Solid) -> float:

@@ -419,9 +419,15 @@ def check_pour_access(ms: MoldSet, parts: dict[str, Solid]) -> CheckResult:
     is a point or a line, cannot be filled. A set read back from files has its pours (`pours/`)."""
     sealed, found, regions = [], [], 0
     for pour in ms.pours:
-        present = [parts[p.name] for p in ms.stage_parts(pour.stage) if p.name not in pour.removed]
-        roof = max([float(pour.solid.bounds[1][2])] + [float(s.bounds[1][2]) for s in present])
-        for piece in pour.solid.components():
+        up = pour.up
+        present = [
+            parts[p.name].transform(up)
+            for p in ms.stage_parts(pour.stage)
+            if p.name not in pour.removed
+        ]
+        region = pour.solid.transform(up)
+        roof = max([float(region.bounds[1][2])] + [float(s.bounds[1][2]) for s in present])
+        for piece in region.components():
             if piece.volume <= 0:
                 continue  # a void inside a region (an insert), not a region
             regions += 1
@@ -452,8 +458,12 @@ def check_trapped_air(ms: MoldSet) -> CheckResult:
     """No pour traps air: each region filled hydrostatically through its top
     (:func:`fabkit.molds.trapped_air.air_pockets`) leaves no bubble of ``MIN_POCKET_MM3`` or
     more. ``value`` is the largest bubble (mm^3); the bubbles' tops are in their pour's stage
-    frame (+z up)."""
-    found = [(pocket, pour.name) for pour in ms.pours for pocket in air_pockets(pour.solid)]
+    frame turned as poured (+z up; an upside-down pour's are turned over)."""
+    found = [
+        (pocket, pour.name)
+        for pour in ms.pours
+        for pocket in air_pockets(pour.solid.transform(pour.up))
+    ]
     worst = max(found, key=lambda f: f[0].volume_mm3, default=None)
     if not ms.pours:
         message = "no pours to check (a mold set written before its pours were)"

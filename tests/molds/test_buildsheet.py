@@ -63,7 +63,12 @@ def _check_mix(p, overfill):
 
 def test_mix_masses_sum_and_ratio(pleated_ms, pleated_sheet):
     two_part = [p for p in pleated_sheet.pours if p.mix_g]
-    assert {p.name for p in two_part} == {"core-mold-rubber", "pleated-body", "constraint-layer"}
+    assert {p.name for p in two_part} == {
+        "core-mold-rubber-top",
+        "core-mold-rubber-bottom",
+        "pleated-body",
+        "constraint-layer",
+    }
     for p in two_part:
         _check_mix(p, OVERFILL)
         pour = next(q for q in pleated_ms.pours if q.name == p.name)
@@ -170,8 +175,10 @@ def test_the_manifest_gives_each_pour_the_mass_the_build_sheet_weighs_for(tail_m
 def test_printed_parts_volume_and_pla_mass(pleated_ms, pleated_sheet):
     names = {p.name for p in pleated_sheet.printed}
     assert names == {p.name for p in pleated_ms.parts if is_printed(p)}
-    assert {"outer-mold-top", "outer-mold-bottom", "core-model", "core-mold-box"} <= names
-    assert "core-mold-rubber" not in names and "wax-core" not in names  # cast, not printed
+    assert {"outer-mold-top", "outer-mold-bottom", "core-model", "core-mold-frame"} <= names
+    assert "core-mold-plate" in names
+    assert not {"core-mold-rubber-top", "core-mold-rubber-bottom"} & names
+    assert "wax-core" not in names  # cast, not printed
     pla = get_material("pla").density_kg_m3
     for p in pleated_sheet.printed:
         part = pleated_ms.part(p.name)

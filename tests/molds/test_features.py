@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 
-import manifold3d as m3d
 import numpy as np
 import pytest
 
@@ -14,13 +13,9 @@ from fabkit.molds.features import (
     axis_cylinder,
     clamp_ears,
     footprint,
-    highest_points,
     key_positions,
     key_solids,
     split_at,
-    spout_position,
-    spout_solid,
-    vent_solids,
 )
 from fabkit.solid import Solid
 
@@ -31,8 +26,8 @@ def test_defaults_and_validation():
     assert f.bed == (250.0, 210.0, 210.0)
     with pytest.raises(ValidationError, match=r"mold\.wall = 0\.1 mm: must be at least 0\.8"):
         MoldFeatures(wall=0.1)
-    with pytest.raises(ValidationError, match="spout_throat"):
-        MoldFeatures(spout_throat=12.0)
+    with pytest.raises(ValidationError, match=r"mold\.ear_length = 3: must leave 0\.8 mm"):
+        MoldFeatures(ear_length=3.0)
     assert MoldFeatures.from_mapping({"wall": "4mm"}).wall == 4.0
     # at zero clearance mating printed parts share faces (non-manifold edges, colliding keys)
     with pytest.raises(ValidationError, match=r"mold\.clearance = 0 mm: must be at least 0\.05"):
@@ -74,27 +69,6 @@ def test_no_room_means_no_keys():
     f = MoldFeatures()
     cavity = Solid.box_between((0, 0, 0), (60, 20, 10))
     assert key_positions(footprint([cavity]), (0, 0), (60, 20), f) == []
-
-
-def test_highest_points_and_vents():
-    a = Solid.box_between((0, 0, 0), (10, 10, 5))
-    b = Solid.box_between((20, 0, 0), (30, 10, 8))
-    tops = highest_points(a + b)
-    assert sorted(round(float(p[2]), 6) for p in tops) == [5.0, 8.0]
-    vents = vent_solids(tops, 12.0, MoldFeatures())
-    assert len(vents.components()) == 2
-    assert vents.bounds[1][2] == pytest.approx(12.0)
-
-
-def test_spout_is_a_funnel_inside_its_region():
-    f = MoldFeatures()
-    region = m3d.CrossSection.square((20, 10)).translate((5, 5))
-    x, y = spout_position(region, f)
-    assert 5 + f.spout_throat / 2 <= x <= 25 - f.spout_throat / 2
-    s = spout_solid(x, y, 0.0, 5.0, f)
-    h = 5.1
-    r0, r1 = f.spout_throat / 2, f.spout_diameter / 2
-    assert s.volume == pytest.approx(math.pi * h / 3 * (r0**2 + r0 * r1 + r1**2), rel=0.01)
 
 
 def test_split_conserves_volume():

@@ -35,7 +35,7 @@ def test_parts_roles_and_materials(mold_set, pleated):
     roles = {p.name: (p.role, p.material) for p in mold_set.parts}
     assert roles["wax-core"] == ("core", "beeswax")
     assert roles["support-rod"] == ("insert", "carbon-fiber-rod")
-    assert roles["core-mold-rubber"] == ("core-mold", "mold-star-30")
+    assert roles["core-mold-rubber-top"] == ("core-mold", "mold-star-30")
     assert roles["outer-mold-bottom"][0] == roles["outer-mold-top"][0] == "mold"
     assert mold_set.part("wax-core").pull_direction is None
     rod = mold_set.part("support-rod")
@@ -58,8 +58,13 @@ def test_wax_core_is_chamber_minus_rod(mold_set):
 
 def test_pours_in_order_with_constraint_layer_on_top(mold_set, pleated):
     pours = sorted(mold_set.pours, key=lambda p: p.order)
-    assert [p.order for p in pours] == [1, 2, 3, 4]
-    body, constraint = pours[2], pours[3]
+    assert [p.order for p in pours] == [1, 2, 3, 4, 5]  # rubber halves, wax, body, layer
+    assert [p.name for p in pours[:3]] == [
+        "core-mold-rubber-top",
+        "core-mold-rubber-bottom",
+        "wax-core",
+    ]
+    body, constraint = pours[3], pours[4]
     assert body.material == pleated.part("pleated-body").material
     assert body.volume_mm3 == pytest.approx(pleated.part("pleated-body").solid.volume, rel=1e-6)
     assert constraint.material == "mold-star-30"
@@ -80,7 +85,7 @@ def test_wax_mass_uses_beeswax_density(mold_set):
 def test_steps_numbered_with_wax_temperatures(mold_set):
     steps = mold_set.steps
     assert [s.number for s in steps] == list(range(1, len(steps) + 1))
-    assert len(steps) == 13  # Process 3.3 with the optional step 8
+    assert len(steps) == 14  # Process 3.3 with the optional step 8, step 2 in two pours
     text = " ".join(s.text for s in steps)
     assert "63 degC" in text and "95 degC" in text
 

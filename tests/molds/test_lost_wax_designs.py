@@ -112,9 +112,14 @@ def test_fish_tail_pours_in_order_with_the_bubble_mix(sets):
     ms = sets["fish_tail"]
     p = ms.actuator.params
     pours = sorted(ms.pours, key=lambda q: q.order)
-    assert [q.order for q in pours] == [1, 2, 3]
-    assert [q.material for q in pours] == ["mold-star-30", "beeswax", p.body_material]
-    body = pours[2]
+    assert [q.order for q in pours] == [1, 2, 3, 4]  # the core mold's two halves first
+    assert [q.material for q in pours] == [
+        "mold-star-30",
+        "mold-star-30",
+        "beeswax",
+        p.body_material,
+    ]
+    body = pours[3]
     assert p.filler_material in body.notes and f"{p.bubble_mass_ratio:g}:1" in body.notes
     tail = ms.actuator.part("tail-body").solid
     assert body.volume_mm3 == pytest.approx(tail.volume, rel=1e-6)
@@ -126,12 +131,13 @@ def test_finger_pours_and_inserts(sets):
     pours = sorted(ms.pours, key=lambda q: q.order)
     assert [q.material for q in pours] == [
         "mold-star-30",
+        "mold-star-30",
         "beeswax",
         act.params.body_material,
         act.params.base_material,
     ]
     # the softer base layer is poured on top of the cured pleats (Fig. 3-21)
-    assert pours[3].solid.bounds[0][2] >= pours[2].solid.bounds[1][2] - 1e-6
+    assert pours[4].solid.bounds[0][2] >= pours[3].solid.bounds[1][2] - 1e-6
     # the sensors fill their pockets and stay embedded
     pockets = sensor_pockets(act.params)
     for name, pocket in pockets.items():
@@ -331,7 +337,7 @@ def test_every_wax_core_reaches_the_core_molds_top(name, kw):
     m = get_morphology(name)
     act = m.build(m.params_class(**kw), segments=32)
     ms = make_mold_set(act, "lost-wax", segments=32)
-    rubber_top = ms.part("core-mold-rubber").assembled.bounds[1][2]
+    rubber_top = ms.part("core-mold-rubber-top").assembled.bounds[1][2]
     back = np.linalg.inv(ms.cast_placement)
 
     def chamber_of(part):  # wax-core-SIDE / support-rod-SIDE, or the only chamber
@@ -569,8 +575,8 @@ FISH_OFF_ROUND = (
     ),
     # the tail body: 18 defective edges
     dict(body_length=147.3),
-    # core-mold-lid: 6 defective edges where its top face cut the union of 23 coaxial vents
-    # (one per enclosed wax section, all at one point); now one vent per point
+    # core-mold-lid (now the plate, without vents): 6 defective edges where its top face cut
+    # the union of 23 coaxial vents (one per enclosed wax section, all at one point)
     dict(
         head_height=85.37263131926039,
         peduncle_width=24.65436190768508,

@@ -106,11 +106,11 @@ def test_the_fish_tails_lower_slots_fill_through_wells(fish):
     the rubber leaves each open; the build sheet says to fill them to their faces."""
     assert fish.report.check("pour-access").passed
     wax = next(p for p in fish.pours if p.name == "wax-core")
-    top = fish.part("core-mold-rubber").assembled.bounds[1][2]
+    top = fish.part("core-mold-rubber-top").assembled.bounds[1][2]
     pieces = [q for q in wax.solid.components() if q.volume > 0]
     lower = [q for q in pieces if q.bounds[1][2] < top - 1e-6]
     assert len(lower) >= len(pieces) // 2  # most slots lie below the top
-    rubber = fish.part("core-mold-rubber").assembled
+    rubber = fish.part("core-mold-rubber-top").assembled
     for q in lower:  # nothing of the rubber over a lower face
         assert opens_to_air(q, [rubber], top + 1.0)
     step = next(s.text for s in fish.steps if "inject" in s.text)
@@ -131,9 +131,9 @@ def test_pour_access_finds_the_wax_sealed_without_the_wells(fish, monkeypatch):
     assert all(d["pour"] == "wax-core" and d["volume_mm3"] > 0 for d in details)
 
 
-def test_pour_access_sees_the_lid_if_it_stayed_on(monkeypatch):
-    """The wax goes in after lid and core model are taken out (``Pour.removed``); were the lid
-    left on, the wax pockets would lie covered (its spout and vents are elsewhere)."""
+def test_pour_access_sees_the_plate_if_it_stayed_on(monkeypatch):
+    """The wax goes in after the plate, core model and frame are taken off (``Pour.removed``);
+    were the plate left on, the wax pockets would lie covered."""
     from dataclasses import replace
 
     ms = _lost_wax("pleated")
@@ -185,7 +185,7 @@ def test_pour_access_is_rechecked_from_the_written_files(tmp_path):
     for pour in manifest["pours"]:
         assert (tmp_path / pour["file"]).is_file()
         if pour["name"] == "wax-core":
-            assert pour["removed"] == ["core-model", "core-mold-lid"]
+            assert pour["removed"] == ["core-mold-plate", "core-model", "core-mold-frame"]
             pour["removed"] = []
     (tmp_path / "manifest.json").write_text(json.dumps(manifest))
     assert not load_and_check(tmp_path).check("pour-access").passed
