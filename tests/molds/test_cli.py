@@ -43,7 +43,8 @@ def test_export_manifest(exported):
         assert mesh.is_watertight
         assert abs(mesh.volume - part["volume_mm3"]) < 1e-3 * part["volume_mm3"]
     assert (out / manifest["cast"]["file"]).is_file()
-    assert [p["order"] for p in manifest["pours"]] == [1, 2, 3, 4]
+    assert [p["order"] for p in manifest["pours"]] == [1, 2, 3, 4, 5]
+    assert [p["upside_down"] for p in manifest["pours"]] == [True, True, False, False, False]
 
 
 def test_check_round_trip(exported):
