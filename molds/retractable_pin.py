@@ -56,6 +56,9 @@ PIN_MATERIAL = "steel"
 #: Stage of the endplate tray.
 ENDPLATE_STAGE = "endplate-mold"
 
+#: The bottom piece's rim around the outer halves stands this tall (mm) where the ears allow.
+RIM_MM = 2.0
+
 #: Bench gap between the two endplate pockets (mm); any positive gap keeps them apart.
 LAYOUT_GAP_MM = 10.0
 
@@ -111,9 +114,23 @@ def make(
     # vertex), not rebuilt at the mold's segment count (their facets cut into the cast).
     out, up = (-1.0, 0.0, 0.0), (1.0, 0.0, 0.0)
     pins = [(ch, ch.solid.stretched(out, -x0, f.seat_depth - x0)) for ch in actuator.chambers]
+    # the plate reaches a clearance and a wall past the halves, and its rim around them
+    # locates them on the core feature and the pins (it is pulled off before they part)
+    rim_lo, rim_hi = block_lo - (cl + w), block_hi + (cl + w)
     plate = Solid.box_between(
-        (x0 - f.seat_depth - w, block_lo[1], block_lo[2]), (x0, block_hi[1], block_hi[2])
+        (x0 - f.seat_depth - w, rim_lo[1], rim_lo[2]), (x0, rim_hi[1], rim_hi[2])
     )
+    rim_h = rim_height(f)
+    if rim_h > 0:
+        plate = plate + (
+            Solid.box_between(
+                (x0 - EMBED_MM, rim_lo[1], rim_lo[2]), (x0 + rim_h, rim_hi[1], rim_hi[2])
+            )
+            - Solid.box_between(
+                (x0 - 1.0, block_lo[1] - cl, block_lo[2] - cl),
+                (x0 + rim_h + 1.0, block_hi[1] + cl, block_hi[2] + cl),
+            )
+        )
     inner_hull = Solid.hull_of([inner.solid])
     core = (inner_hull - inner.solid).without_slivers().stretched(out, -x0, EMBED_MM - x0)
     bottom = (plate + core).cut_all([pin for _, pin in pins])
@@ -141,7 +158,7 @@ def make(
             PRINT_MATERIAL,
             orientation="on-side",
             pull=pour_dir((0, 0, -1)),
-            order=2,
+            order=3 + len(pins),
             notes="outer half on the -normal side of the bending plane; keys",
         ),
         MoldPart.from_assembled(
@@ -151,7 +168,7 @@ def make(
             PRINT_MATERIAL,
             orientation="on-other-side",  # its cavity face up, as half a's
             pull=pour_dir((0, 0, 1)),
-            order=3,
+            order=4 + len(pins),
             notes="outer half on the +normal side of the bending plane; key sockets",
         ),
         MoldPart.from_assembled(
@@ -160,8 +177,9 @@ def make(
             "mold",
             PRINT_MATERIAL,
             pull=pour_dir((-1, 0, 0)),
-            order=4,
-            notes="extruded core feature (the hollow interior core) and pin sockets",
+            order=2,
+            notes="extruded core feature (the hollow interior core), pin sockets and a rim "
+            "locating the outer halves; pulled off before they part",
         ),
     ]
     for i, (ch, pin) in enumerate(pins):
@@ -172,7 +190,7 @@ def make(
                 "insert",
                 PIN_MATERIAL,
                 pull=pour_dir((-1, 0, 0)),
-                order=5 + i,
+                order=3 + i,
                 notes=f"bought, not printed: {pin_spec(actuator, f)}; withdrawn through the "
                 "inlet along the segment axis",
             )
@@ -255,6 +273,13 @@ def make(
     )
 
 
+def rim_height(f: MoldFeatures) -> float:
+    """How tall the bottom piece's rim stands around the outer halves: :data:`RIM_MM`, or less
+    where the clamp ears (a wall above the bottom piece) leave less, a clearance below them;
+    0 (no rim) where they leave none."""
+    return max(0.0, min(RIM_MM, f.wall - 2.0 * f.clearance))
+
+
 def pin_spec(actuator: Actuator, features: MoldFeatures) -> str:
     """The rod specification of one pin (diameter, length, tip, material)."""
     p = actuator.params
@@ -327,8 +352,8 @@ def _steps(actuator: Actuator, pours, f: MoldFeatures) -> list[Step]:
     n = len(actuator.chambers)
     steps = [
         (
-            "Assemble the outer mold: the two outer halves on the keys, clamped by the ears, on "
-            "the bottom piece with the extruded core feature.",
+            "Assemble the outer mold: the two outer halves on the keys, clamped by the ears, "
+            "set into the rim of the bottom piece with the extruded core feature.",
             "3.2 step 1",
         ),
         (f"Insert the {n} pins ({pin_spec(actuator, f)}) into the bottom piece.", "3.2 step 2"),
@@ -351,7 +376,7 @@ def _steps(actuator: Actuator, pours, f: MoldFeatures) -> list[Step]:
             "3.2 step 8",
         ),
         (
-            f"Open the halves, pull off the bottom piece and withdraw the pins along the axis; "
+            f"Pull off the bottom piece, withdraw the pins along the axis and open the halves; "
             f"cast the endplates ({ml[2]:.1f} ml of {plate_m.name} in the endplate tray) and "
             "glue one to each end with silicone adhesive.",
             "3.2 step 9",

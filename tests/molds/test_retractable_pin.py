@@ -199,3 +199,32 @@ def test_both_outer_halves_print_with_their_cavity_up(ms):
         # the cavity faces the cast, against the pull: in the print frame that is up
         print_rot = np.linalg.inv(half.placement)[:3, :3]
         assert (print_rot @ -pull)[2] == pytest.approx(1.0)
+
+
+def test_the_bottom_pieces_rim_locates_the_halves(ms):
+    """The halves stand in the bottom piece's rim (printer clearance all round): a shift of
+    twice the clearance outward or along the split collides with it, so the cavity stays on
+    the core feature and the pins; the rim is why the bottom piece comes off first."""
+    from fabkit.molds.retractable_pin import rim_height
+
+    c = ms.features.clearance
+    parts = ms.assembled_parts()
+    bottom = parts["bottom-piece"]
+    assert rim_height(ms.features) > 1.0
+    for name in ("outer-half-a", "outer-half-b"):
+        half = parts[name]
+        assert (bottom & half).volume == pytest.approx(0.0, abs=1e-6)
+        out = np.asarray(ms.part(name).pull_direction)
+        along = np.array([1.0, 0.0, 0.0])  # along the split plane, across the segment
+        for shift in (2 * c * out, 2 * c * along, -2 * c * along):
+            assert (bottom & half.translate(shift)).volume > 1e-2
+        assert (bottom & half.translate(0.5 * c * out)).volume == pytest.approx(0.0, abs=1e-6)
+    order = {p.name: p.withdraw_order for p in ms.parts if p.withdraw_order}
+    assert order["bottom-piece"] < min(order["outer-half-a"], order["outer-half-b"])
+    # opening the halves first, the rim holds them: the withdrawal check sees it
+    late = ms.with_part(
+        "bottom-piece", dataclasses.replace(ms.part("bottom-piece"), withdraw_order=9)
+    )
+    r = check_withdrawal(late, late.assembled_parts())
+    assert not r.passed and r.part in ("outer-half-a", "outer-half-b")
+    assert "Pull off the bottom piece" in ms.steps[8].text and "rim" in ms.steps[0].text
