@@ -51,9 +51,12 @@ def plan_png(env: Environment, plans, arm: ArmKinematics, hull: HullModel) -> by
     return buffer.getvalue()
 
 
-def plan_gif(env: Environment, plan, arm: ArmKinematics, hull: HullModel, path: str) -> None:
-    """Animate one plan, a frame per waypoint, written with Pillow to ``path`` (a temp file the
-    caller renames into place)."""
+def plan_gif(env: Environment, plan, arm: ArmKinematics, hull: HullModel) -> bytes:
+    """Animate one plan, a frame per waypoint: the GIF's bytes (Pillow writes to a file, so
+    through a private temporary directory)."""
+    import tempfile
+    from pathlib import Path
+
     from matplotlib.animation import FuncAnimation, PillowWriter
 
     plt, fig, ax = _figure()
@@ -73,8 +76,12 @@ def plan_gif(env: Environment, plan, arm: ArmKinematics, hull: HullModel, path: 
         ax.set_title(f"{plan.goal}: waypoint {i + 1}/{len(plan.steps)}")
 
     anim = FuncAnimation(fig, frame, frames=len(plan.steps))
-    anim.save(path, writer=PillowWriter(fps=3))
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "plan.gif"
+        anim.save(path, writer=PillowWriter(fps=3))
+        data = path.read_bytes()
     plt.close(fig)
+    return data
 
 
 def grasp_png(plan, arm: ArmKinematics, hull: HullModel, q_start, obj, radius) -> bytes:

@@ -41,14 +41,17 @@ WORD_GAP_S = 0.200  # Appendix A.2.5: 200 ms between words
 WORD_BITS = 16
 WORD_PERIOD_S = WORD_BITS * BIT_PERIOD_S + WORD_GAP_S  # 1.0 s: one word per second
 _MIN_RATE_HZ = 2.0 * FREQ_ZERO_HZ  # Nyquist for the higher tone
+#: A one-second word at this rate is 20 MB of 16-bit samples; the receiver samples far slower
+#: (Appendix A), so a higher rate is a typo, not a need.
+_MAX_RATE_HZ = 10_000_000
 
 
 def _check_rate(sample_rate: float) -> int:
     rate = int(sample_rate)
-    if rate != sample_rate or rate <= _MIN_RATE_HZ:
+    if rate != sample_rate or not _MIN_RATE_HZ < rate <= _MAX_RATE_HZ:
         raise ValidationError(
             f"sample_rate = {sample_rate!r}: must be an integer above {_MIN_RATE_HZ:.0f} Hz "
-            "(twice the 36 kHz tone)",
+            f"(twice the 36 kHz tone) and at most {_MAX_RATE_HZ:.0f} Hz",
             parameter="sample_rate",
             value=sample_rate,
         )

@@ -42,6 +42,14 @@ def arm_options(fn):
     return fn
 
 
+def geometry_options(fn):
+    """The arm options that shape its geometry (the curvature limit is the model's, not the
+    geometry's)."""
+    for option in reversed(_arm_options[:-1]):
+        fn = option(fn)
+    return fn
+
+
 def _model(segment, count, effector, q_limit, env=None):
     from fabkit.actuators.assembly import ArmParams, build_arm
     from fabkit.control.arm import arm_model
@@ -96,7 +104,7 @@ def show(segment, count, effector, q_limit, as_json) -> None:
 
 
 @arm.command("export")
-@arm_options
+@geometry_options
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False))
 @click.option(
     "--format", "fmt", type=click.Choice(["stl", "3mf"]), default="stl", show_default=True
@@ -108,12 +116,11 @@ def show(segment, count, effector, q_limit, as_json) -> None:
     "removed; other files are kept).",
 )
 @json_option
-def export(segment, count, effector, q_limit, out_dir, fmt, force, as_json) -> None:
+def export(segment, count, effector, out_dir, fmt, force, as_json) -> None:
     """Write the straight arm as an assembly: one mesh per segment and effector, arm.stl."""
     from fabkit.actuators.assembly import ArmParams, build_arm
     from fabkit.actuators.export import export_arm
 
-    del q_limit  # geometry only
     arm_ = build_arm(ArmParams(segment=segment, segment_count=count, end_effector=effector))
     manifest = export_arm(arm_, out_dir, fmt=fmt, force=force)
     if as_json:
@@ -139,6 +146,16 @@ def plan(
     from fabkit.control.environment import load_environment
     from fabkit.control.planning import plan_goals
 
+    for option, path, suffix, kind in (
+        ("--plot", plot_path, ".png", "a PNG image"),
+        ("--animate", gif_path, ".gif", "a GIF animation"),
+    ):
+        if path is not None and not str(path).lower().endswith(suffix):
+            raise ValidationError(
+                f"{option} = {path}: writes {kind}; name the file *{suffix}",
+                parameter=option,
+                value=path,
+            )
     env = load_environment(env_path)
     _, model = _model(segment, count, effector, q_limit, env)
     if not env.goals:
@@ -183,23 +200,11 @@ def _write_plots(env, plans, model, plot_path, gif_path, force):
 
         write_atomic(plot_path, plan_png(env, plans, model.kinematics(), model.hull()), force=force)
     if gif_path is not None:
-        import os
-        import tempfile
-        from pathlib import Path
-
         from fabkit.control.plotting import plan_gif
-        from fabkit.errors import ExportError
 
-        target = Path(gif_path)
-        if target.exists() and not force:
-            raise ExportError(f"{target} exists; pass --force to overwrite")
-        fd, tmp = tempfile.mkstemp(dir=target.parent or ".", suffix=".gif")
-        os.close(fd)
-        try:
-            plan_gif(env, plans[0], model.kinematics(), model.hull(), tmp)
-            os.replace(tmp, target)
-        finally:
-            Path(tmp).unlink(missing_ok=True)
+        write_atomic(
+            gif_path, plan_gif(env, plans[0], model.kinematics(), model.hull()), force=force
+        )
 
 
 @arm.command("grasp")

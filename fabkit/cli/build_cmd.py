@@ -32,10 +32,9 @@ def build(spec_path, out_dir, assignments, fmt, force, as_json) -> None:
     actuator/, molds/ (verified), BUILD.md with previews, summaries.
 
     Mold features take --set mold.KEY=VALUE (e.g. mold.wall=4mm)."""
-    from rich.progress import Progress
-
     from fabkit import spec
     from fabkit.build import STAGES, build_design
+    from fabkit.cli.output import progress_bar
     from fabkit.molds.features import MoldFeatures
 
     feature_sets = [a for a in assignments if a.startswith(FEATURE_PREFIX)]
@@ -45,7 +44,7 @@ def build(spec_path, out_dir, assignments, fmt, force, as_json) -> None:
     features = MoldFeatures.from_mapping(
         dict(spec.parse_assignment(a[len(FEATURE_PREFIX) :]) for a in feature_sets)
     )
-    with Progress(transient=True, disable=as_json) as bar:
+    with progress_bar(disable=as_json) as bar:
         task = bar.add_task("build", total=len(STAGES))
 
         def progress(stage: str, index: int, total: int) -> None:

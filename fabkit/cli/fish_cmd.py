@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import click
 
 from fabkit.cli.common import FiniteFloat, json_option
@@ -140,9 +142,9 @@ def swim(thrust, frequency, yaw, pitch, duration, plot_path, force, as_json) -> 
     if as_json:
         trace = run(cmd, duration)
     else:
-        from rich.progress import Progress
+        from fabkit.cli.output import progress_bar
 
-        with Progress(transient=True) as bar:
+        with progress_bar() as bar:
             task = bar.add_task("simulating", total=1.0)
             trace = run(cmd, duration, progress=lambda f: bar.update(task, completed=f))
     from fabkit.control.fish.swim import THESIS
@@ -178,22 +180,25 @@ def swim(thrust, frequency, yaw, pitch, duration, plot_path, force, as_json) -> 
     if as_json:
         emit_json(data)
         return
+    short = "run too short to measure"
     emit_table(
         [
             (
                 "speed",
-                f"{data['speed_m_s']:.3f} m/s ({data['speed_body_lengths_s']:.2f} BL/s)"
-                f"   thesis {THESIS['speed_m_s']} m/s at thrust 3, medium",
+                _shown(data["speed_m_s"], ".3f", "m/s", short)
+                + _also(data["speed_body_lengths_s"], ".2f", "BL/s")
+                + f"   thesis {THESIS['speed_m_s']} m/s at thrust 3, medium",
             ),
             (
                 "vertical speed",
-                f"{vertical:.3f} m/s   thesis {THESIS['dive_speed_m_s']} m/s with the planes "
-                "at +-45 deg",
+                f"{_shown(vertical, '.3f', 'm/s', short)}   thesis {THESIS['dive_speed_m_s']} "
+                "m/s with the planes at +-45 deg",
             ),
             (
                 "turn radius",
-                f"{radius:.2f} m (yaw rate {rate:.3f} rad/s)   thesis "
-                f"{THESIS['turn_radius_m']} m at yaw +-3",
+                _shown(radius, ".2f", "m", "no turn measured")
+                + _also(rate, ".3f", "rad/s", "yaw rate ")
+                + f"   thesis {THESIS['turn_radius_m']} m at yaw +-3",
             ),
             ("tail amplitude", f"{data['tail_amplitude_rad']:.3f} rad"),
             ("real-time factor", f"{data['real_time_factor']:.0f}x"),
@@ -222,9 +227,9 @@ def evaluate(duration, as_json) -> None:
     if as_json:
         result = sw.evaluate(**kw)
     else:
-        from rich.progress import Progress
+        from fabkit.cli.output import progress_bar
 
-        with Progress(transient=True) as bar:
+        with progress_bar() as bar:
             task = bar.add_task("straight", total=5.0)
             order = ["straight", "left", "right", "up", "down"]
 
@@ -237,23 +242,46 @@ def evaluate(duration, as_json) -> None:
         emit_json(data)
         return
     t = sw.THESIS
+    short, turn = "run too short to measure", "no turn measured"
     emit_table(
         [
-            ("straight speed", f"{data['speed_m_s']:.3f} m/s   thesis {t['speed_m_s']} m/s"),
+            (
+                "straight speed",
+                f"{_shown(data['speed_m_s'], '.3f', 'm/s', short)}   thesis {t['speed_m_s']} m/s",
+            ),
             (
                 "turn radius",
-                f"{data['turn_radius_m']:.3f} m (left {data['turn_radius_left_m']:.3f}, right "
-                f"{data['turn_radius_right_m']:.3f})   thesis {t['turn_radius_m']} m",
+                f"{_shown(data['turn_radius_m'], '.3f', 'm', turn)} (left "
+                f"{_shown(data['turn_radius_left_m'], '.3f', 'm', turn)}, right "
+                f"{_shown(data['turn_radius_right_m'], '.3f', 'm', turn)})   thesis "
+                f"{t['turn_radius_m']} m",
             ),
             (
                 "dive speed",
-                f"{data['dive_speed_m_s']:.3f} m/s (climb {data['climb_speed_m_s']:.3f}, descent "
-                f"{data['descent_speed_m_s']:.3f})   thesis {t['dive_speed_m_s']} m/s",
+                f"{_shown(data['dive_speed_m_s'], '.3f', 'm/s', short)} (climb "
+                f"{_shown(data['climb_speed_m_s'], '.3f', 'm/s', short)}, descent "
+                f"{_shown(data['descent_speed_m_s'], '.3f', 'm/s', short)})   thesis "
+                f"{t['dive_speed_m_s']} m/s",
             ),
             ("real-time factor", f"{data['real_time_factor']:.0f}x"),
         ],
         title=f"fish evaluate ({t['conditions']})",
     )
+
+
+def _shown(value, fmt: str, unit: str, undefined: str) -> str:
+    """``value`` in ``unit``, or what it means when it is not a number (NaN, inf: the JSON
+    has null)."""
+    if value is None or not math.isfinite(value):
+        return f"undefined ({undefined})"
+    return f"{value:{fmt}} {unit}"
+
+
+def _also(value, fmt: str, unit: str, label: str = "") -> str:
+    """`` (LABEL VALUE UNIT)`` beside a main figure, or nothing when ``value`` is undefined."""
+    if value is None or not math.isfinite(value):
+        return ""
+    return f" ({label}{value:{fmt}} {unit})"
 
 
 def _steps(text: str) -> list[float]:

@@ -55,7 +55,11 @@ def decode(file, fixed_point, as_json) -> None:
         return
     click.echo(f"{file}: {len(result.words)} word(s), {len(result.rejected)} rejected by timing")
     for w in result.words:
-        cmd = "invalid" if w.command is None else w.command.to_dict()
+        cmd = (
+            "invalid"
+            if w.command is None
+            else " ".join(f"{k}={v}" for k, v in w.command.to_dict().items())
+        )
         click.echo(f"  t={w.t:7.3f} s  0x{w.raw:04x}  {w.status:9s}  {cmd}")
 
 

@@ -51,3 +51,13 @@ def emit_table(rows: list[tuple[str, str]], title: str | None = None) -> None:
     width = max((len(k) for k, _ in rows), default=0)
     for key, value in rows:
         click.echo(f"  {key.ljust(width)}  {value}")
+
+
+def progress_bar(*, disable: bool = False):
+    """A transient rich progress bar on stderr, shown only on a terminal: stdout keeps the
+    report alone (no blank line where a bar was), and a log or pipe gets no bar codes."""
+    from rich.console import Console
+    from rich.progress import Progress
+
+    console = Console(stderr=True)
+    return Progress(console=console, transient=True, disable=disable or not console.is_terminal)

@@ -31,15 +31,14 @@ from fabkit.cli.output import emit_json
 @json_option
 def sweep(spec_path, out_dir, workers, scheduler, resume, force, plot, as_json) -> None:
     """Evaluate the metrics of SPEC's points into DIR/results.sqlite (and results.csv)."""
-    from rich.progress import Progress
-
     from fabkit.analysis.sweep import export_csv, plot_results, run_sweep
     from fabkit.analysis.sweep_spec import load_sweep
+    from fabkit.cli.output import progress_bar
     from fabkit.meshio import write_atomic
     from fabkit.molds.metrics import SWEEP_METRICS
 
     spec = load_sweep(spec_path, plugins=SWEEP_METRICS)
-    with Progress(transient=True, disable=as_json) as bar:
+    with progress_bar(disable=as_json) as bar:
         task = bar.add_task(f"sweep {spec.name}", total=None)
 
         def progress(done: int, total: int) -> None:

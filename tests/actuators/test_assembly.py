@@ -84,3 +84,17 @@ def test_arm_exports_as_an_assembly(tmp_path):
         total += c["volume_mm3"]
     assembly = load_mesh(out / "arm.stl", merge=True)
     assert assembly.volume == pytest.approx(total, rel=1e-5)  # components do not overlap
+
+
+def test_arm_export_has_no_curvature_limit_to_ignore(tmp_path):
+    """Export writes geometry; the curvature limit belongs to the control model (arm show,
+    plan, grasp), so export refuses it instead of silently dropping it."""
+    from click.testing import CliRunner
+
+    from fabkit.cli.main import cli
+
+    out = tmp_path / "arm"
+    args = ["arm", "export", "--segments", "2", "--out", str(out), "--q-limit", "45deg"]
+    result = CliRunner().invoke(cli, args)
+    assert result.exit_code == 2 and "--q-limit" in result.output
+    assert not out.exists()

@@ -106,3 +106,23 @@ def test_cli_arm_plan_counts_goals_from_one_and_refuses_what_is_not_there(tmp_pa
     empty.write_text(json.dumps(data))
     result = CliRunner().invoke(cli, ["arm", "plan", "--env", str(empty), "--goal", "1"])
     assert result.exit_code == 2 and "has no goals to plan" in result.output
+
+
+def test_cli_arm_plan_animates_to_a_readable_gif_and_refuses_other_names(tmp_path):
+    import stat
+    from pathlib import Path
+
+    maze = Path(__file__).resolve().parents[2] / "examples" / "maze.json"
+    gif = tmp_path / "plan.gif"
+    args = ["arm", "plan", "--env", str(maze), "--goal", "1", "--animate"]
+    result = CliRunner().invoke(cli, [*args, str(gif)])
+    assert result.exit_code == 0, result.output
+    assert gif.read_bytes()[:6] in (b"GIF87a", b"GIF89a")
+    assert stat.S_IMODE(gif.stat().st_mode) == 0o644  # as every other file fabkit writes
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plan.gif"]  # no temp file left
+    again = CliRunner().invoke(cli, [*args, str(gif)])
+    assert again.exit_code != 0 and "--force" in again.output
+    mp4 = tmp_path / "plan.mp4"
+    wrong = CliRunner().invoke(cli, [*args, str(mp4)])
+    assert wrong.exit_code == 2 and "--animate" in wrong.output and "*.gif" in wrong.output
+    assert not mp4.exists()

@@ -52,6 +52,10 @@ def test_swim_json_and_plot(tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     r = run("fish", "swim", "--duration", "2")
     assert r.exit_code == 0 and "speed" in r.output
+    # the report starts at its title (no blank line where the progress bar was), and a run
+    # too short for a tail beat says so instead of printing nan
+    assert r.output.splitlines()[0] == "fish swim"
+    assert "nan" not in r.output and "undefined (run too short to measure)" in r.output
 
 
 def test_evaluate_reports_ours_beside_the_thesis():

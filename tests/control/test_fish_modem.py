@@ -297,12 +297,25 @@ def test_cli_encode_decode_simulate(tmp_path):
     decoded = json.loads(res.output)["words"]
     assert [d["raw"] for d in decoded] == [word]
     assert decoded[0]["command"]["frequency"] == "medium"
+    res = runner.invoke(modem, ["decode", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "thrust=3 frequency=medium pitch=-2 yaw=1 video=True" in res.output
+    assert "{" not in res.output  # words, not a Python dict
     res = runner.invoke(
         modem, ["simulate", "--preset", "pool", "--distance", "10", "--words", "3", "--json"]
     )
     assert res.exit_code == 0, res.output
     data = json.loads(res.output)
     assert data["words_sent"] == 3 and data["word_error_rate"] == 0.0
+
+
+@pytest.mark.parametrize("rate", ["72000", "10000001"])
+def test_cli_encode_refuses_a_rate_outside_the_tones_and_the_file_size(tmp_path, rate):
+    out = tmp_path / "cmd.wav"
+    res = CliRunner().invoke(modem, ["encode", "--out", str(out), "--rate", rate])
+    assert res.exit_code != 0 and not out.exists()
+    assert isinstance(res.exception, ValidationError)
+    assert "above 72000 Hz" in str(res.exception) and "at most 10000000 Hz" in str(res.exception)
 
 
 def test_cli_decode_of_a_corrupt_file_is_one_clear_error(tmp_path):
