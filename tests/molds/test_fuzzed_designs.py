@@ -33,7 +33,8 @@ SPREAD = 0.15
 #: Share of the float parameters a design perturbs.
 SHARE = 0.4
 #: Designs per (morphology, process) pair; each costs ~2 s at the test's segment count. A stress
-#: run raises it: ``FABKIT_FUZZ_DESIGNS=50 python -m pytest tests/molds/test_fuzzed_designs.py``.
+#: run raises it: ``FABKIT_FUZZ_DESIGNS=50 python -m pytest -m slow
+#: tests/molds/test_fuzzed_designs.py``.
 DESIGNS = int(os.environ.get("FABKIT_FUZZ_DESIGNS", "3"))
 SEGMENTS = 32
 MAX_DRAWS = 100
