@@ -241,6 +241,12 @@ def make(
             removed=("core-mold-plate", "core-model", "core-mold-frame"),
         ),
     ]
+    # a sheet nothing holds would sink through the liquid rubber: the pour stops under it
+    floating, sinking_notes = _floating_parts(
+        embedded, layout.sheet, cast, [*rod_solids, wax], layers[0][0][0].material
+    )
+    notes += sinking_notes
+    layers, finishing = _split_under(layers, floating)
     filler = getattr(actuator.params, "filler_material", None)
     for i, layer in enumerate(layers):
         material = layer[0][0].material
@@ -293,6 +299,7 @@ def make(
         wells=len(wells),
         placed=embedded,
         premade=trays.pours,
+        finishing=finishing,
     )
     return MoldSet(
         design=actuator.morphology,
@@ -480,6 +487,68 @@ class _Insert:
     name: str
     material: str
     role: str
+
+
+#: An embedded part within this of another held object, or of the cast's bounds, rests on it
+#: or is held by the mold (mm).
+HELD_TOL_MM = 0.05
+
+
+def _floating_parts(embedded, sheet: str | None, cast: Solid, held: list[Solid], rubber: str):
+    """The embedded parts that nothing holds during the pour (the fish tail's acetal head
+    constraint, its inlet holes wider than the rods): inside the cast's bounds, touching no
+    rod, wax core or other embedded part. Returns those denser than the ``rubber`` poured
+    around them (they sink: the pour is split under them, :func:`_split_under`) and notes
+    naming the lighter ones, which would float up instead."""
+    from fabkit.materials import get_material
+
+    c_lo, c_hi = cast.bounds
+    moves = [np.eye(3)[k] * sign * HELD_TOL_MM for k in range(3) for sign in (1.0, -1.0)]
+    liquid = get_material(rubber).density_kg_m3
+    sinking, notes = [], []
+    for part, solid in embedded:
+        lo, hi = solid.bounds
+        if (
+            part.name == sheet
+            or np.any(lo <= c_lo + HELD_TOL_MM)
+            or np.any(hi >= c_hi - HELD_TOL_MM)
+        ):
+            continue
+        others = [*held, *(o for q, o in embedded if q is not part)]
+        if any((solid.translate(d) & o).volume > 0 for o in others for d in moves):
+            continue
+        if get_material(part.material).density_kg_m3 < liquid:
+            notes.append(
+                f"{part.name} is held by nothing and lighter than the rubber: weigh it down "
+                "or it floats up in the pour"
+            )
+        else:
+            sinking.append((part, solid))
+    return sinking, notes
+
+
+def _split_under(layers, floating):
+    """The first pour split at the underside of each floating part (lowest first): poured up
+    to it and cured, the part is laid on it, and the next pour closes over it. Returns the
+    layers and, per new layer's index, ``(name of the part it finishes, names laid on it)``."""
+    if not floating:
+        return layers, {}
+    cuts = sorted({float(s.bounds[0][2]) for _, s in floating})
+    out, finishing, rest = [], {}, layers[0]
+    for k, z in enumerate([*cuts, None]):
+        if z is None:
+            below, rest = rest, []
+        else:
+            halves = [(p, *split_at(s, z)) for p, s in rest]
+            below = [(p, lo) for p, lo, _ in halves if lo.volume > 0]
+            rest = [(p, hi) for p, _, hi in halves if hi.volume > 0]
+        if k > 0 and below:
+            laid = [p.name for p, s in floating if float(s.bounds[0][2]) == cuts[k - 1]]
+            finishing[len(out)] = (below[0][0].name, laid)
+            below = [(replace(p, name=f"{p.name}-over-{laid[0]}"), b) for p, b in below]
+        if below:
+            out.append(below)
+    return [*out, *layers[1:]], finishing
 
 
 def _pour_layers(poured):

@@ -254,13 +254,17 @@ def _steps(
     wells=0,
     placed=(),
     premade=(),
+    finishing=None,
 ) -> list[Step]:
     """Process 3.3 steps 1-13 with this design's materials and quantities (``wax`` as poured).
     ``shaved``: a core has a pour flat to shave off first; ``wells`` counts the pockets
     filled through a well in the rubber (core_layout); ``placed`` holds the ``(part, solid)``
     that stay embedded (films, layers made beforehand, inlets): laid in with the cores, or on
     the cured layer under a later pour (:func:`_placing_pour`); ``premade`` the pours of the
-    parts made beforehand in the tray (molds.trays)."""
+    parts made beforehand in the tray (molds.trays); ``finishing`` maps a later layer's index
+    to the part it finishes and the parts laid on the layer under it (a pour split under a
+    sheet nothing holds: lost_wax._split_under)."""
+    finishing = finishing or {}
     bw = get_material(WAX)
     cm = get_material(CORE_MOLD_MATERIAL)
     top_pour, bottom_pour = core_pours
@@ -334,7 +338,17 @@ def _steps(
             "3.3 step 5",
         ),
         (f"Mix and degas {body_mat.name}.", "3.3 step 6"),
-        (f"Pour {body_ml:.1f} ml of {body_mat.name} and let it cure (Fig. 3-11 D).", "3.3 step 7"),
+        (
+            f"Pour {body_ml:.1f} ml of {body_mat.name}"
+            + (
+                f", up to the underside of the {' and '.join(finishing[1][1])} (a sheet that "
+                "nothing holds sinks in the liquid rubber),"
+                if 1 in finishing
+                else ""
+            )
+            + " and let it cure (Fig. 3-11 D).",
+            "3.3 step 7",
+        ),
     ]
     closes = _closing_pour(layers, sensors)
     for k, layer in enumerate(layers[1:], start=1):
@@ -352,9 +366,14 @@ def _steps(
                     if glued
                     else ""
                 )
-                + f"Pour {ml:.1f} ml of {m.name} on top of the cured pleats to form the "
-                f"{layer[0][0].name} (Fig. 3-11 E).",
-                "3.3 step 8",
+                + (
+                    f"Pour {ml:.1f} ml of {m.name} over the {' and '.join(finishing[k][1])} "
+                    f"to finish the {finishing[k][0]} and let it cure."
+                    if k in finishing
+                    else f"Pour {ml:.1f} ml of {m.name} on top of the cured pleats to form "
+                    f"the {layer[0][0].name} (Fig. 3-11 E)."
+                ),
+                "3.3 step 7" if k in finishing else "3.3 step 8",
             )
         )
     steps += [

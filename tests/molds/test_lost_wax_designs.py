@@ -112,17 +112,19 @@ def test_fish_tail_pours_in_order_with_the_bubble_mix(sets):
     ms = sets["fish_tail"]
     p = ms.actuator.params
     pours = sorted(ms.pours, key=lambda q: q.order)
-    assert [q.order for q in pours] == [1, 2, 3, 4]  # the core mold's two halves first
+    # the core mold's two halves first; the body in two, under and over the head constraint
+    assert [q.order for q in pours] == [1, 2, 3, 4, 5]
     assert [q.material for q in pours] == [
         "mold-star-30",
         "mold-star-30",
         "beeswax",
         p.body_material,
+        p.body_material,
     ]
-    body = pours[3]
-    assert p.filler_material in body.notes and f"{p.bubble_mass_ratio:g}:1" in body.notes
+    for body in pours[3:]:
+        assert p.filler_material in body.notes and f"{p.bubble_mass_ratio:g}:1" in body.notes
     tail = ms.actuator.part("tail-body").solid
-    assert body.volume_mm3 == pytest.approx(tail.volume, rel=1e-6)
+    assert pours[3].volume_mm3 + pours[4].volume_mm3 == pytest.approx(tail.volume, rel=1e-6)
 
 
 def test_finger_pours_and_inserts(sets):
@@ -701,7 +703,7 @@ def test_the_printed_core_model_is_one_closed_body_per_core(name, kw):
 @pytest.mark.parametrize(
     ("name", "with_cores", "on_a_layer"),
     [
-        ("fish_tail", ["centre-constraint", "head-constraint"], []),
+        ("fish_tail", ["centre-constraint"], ["head-constraint"]),
         ("finger", [], ["constraint-film"]),
         ("cylindrical", ["inlet-agonist", "inlet-antagonist", "inner-layer"], []),
         ("pleated", [], []),
@@ -709,9 +711,9 @@ def test_the_printed_core_model_is_one_closed_body_per_core(name, kw):
 )
 def test_the_steps_say_where_each_embedded_part_goes(name, with_cores, on_a_layer):
     """A part that stays in the cast is laid in with the wax cores when the first pour reaches
-    under it (the fish tail's films, the cylindrical segment's inlets and inner layer), or on the
-    cured layer before the pour that covers it (the finger's film, Fig. 3-21 d). The steps named
-    neither."""
+    under it (the fish tail's centre film, the cylindrical segment's inlets and inner layer), or
+    on the cured layer before the pour that covers it (the finger's film, Fig. 3-21 d; the fish
+    tail's head constraint, which nothing else holds). The steps named neither."""
     m = get_morphology(name)
     ms = make_mold_set(m.build(m.params_class(), segments=32), "lost-wax", segments=32)
     close = next(s.text for s in ms.steps if s.text.count("Lay the wax core"))
@@ -722,3 +724,50 @@ def test_the_steps_say_where_each_embedded_part_goes(name, with_cores, on_a_laye
         assert f"Lay the {part} on the cured layer" in laid and part not in close
     if not with_cores:
         assert "Lay the wax core(s) with their rods into" in close
+
+
+def test_a_sheet_nothing_holds_is_laid_on_the_cured_first_pour(sets):
+    """The fish tail's acetal head constraint (1.41 g/cm^3, in a 0.94 g/cm^3 bubble mix) lies
+    3 mm under the head face, its inlet holes wider than the rods: it touches no rod, core or
+    mold and would sink. The body pour stops at its underside; it is laid on the cured layer
+    and a second pour of the same mix closes over it."""
+    from fabkit.molds.lost_wax import _floating_parts
+
+    ms = sets["fish_tail"]
+    act = ms.actuator
+    head = ms.part("head-constraint").assembled
+    pours = {p.name: p for p in ms.pours}
+    lower, upper = pours["tail-body"], pours["tail-body-over-head-constraint"]
+    assert lower.order + 1 == upper.order and lower.material == upper.material
+    assert lower.solid.bounds[1][2] == pytest.approx(head.bounds[0][2], abs=1e-6)
+    assert upper.solid.bounds[0][2] == pytest.approx(head.bounds[0][2], abs=1e-6)
+    body = act.part("tail-body").solid.volume
+    assert lower.volume_mm3 + upper.volume_mm3 == pytest.approx(body, rel=1e-6)
+    assert "glass-bubbles" in upper.notes  # the same mix
+    text = [s.text for s in ms.steps]
+    assert any("up to the underside of the head-constraint" in t for t in text)
+    assert any(t.startswith("Lay the head-constraint on the cured layer") for t in text)
+    # what nothing holds: the head constraint, not the clamped centre constraint
+    parts = ms.assembled_parts()
+    rods = [parts[n] for n in parts if n.startswith("support-rod")]
+    wax = Solid.union_all(parts[n] for n in parts if n.startswith("wax-core"))
+    embedded = [(act.part(n), parts[n]) for n in ("centre-constraint", "head-constraint")]
+    floating, notes = _floating_parts(
+        embedded, "centre-constraint", ms.cast, [*rods, wax], lower.material
+    )
+    assert [p.name for p, _ in floating] == ["head-constraint"] and notes == []
+
+
+def test_a_light_loose_part_gets_a_note_and_a_held_one_nothing():
+    from fabkit.actuators.base import Part
+    from fabkit.molds.lost_wax import _floating_parts
+
+    cast = Solid.box_between((0, 0, 0), (40, 40, 40))
+    plate = Solid.box_between((10, 10, 20), (30, 30, 21))
+    post = Solid.box_between((19, 19, 0), (21, 21, 20))  # under the plate, touching it
+    light = [(Part("float", plate, "glass-bubbles", "film"), plate)]
+    heavy = [(Part("sheet", plate, "acetal", "film"), plate)]
+    assert _floating_parts(heavy, None, cast, [], "dragon-skin-10") == (heavy, [])
+    sinking, notes = _floating_parts(light, None, cast, [], "dragon-skin-10")
+    assert sinking == [] and "float" in notes[0] and "lighter than the rubber" in notes[0]
+    assert _floating_parts(heavy, None, cast, [post], "dragon-skin-10") == ([], [])
