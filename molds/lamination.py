@@ -51,6 +51,10 @@ LAYOUT_GAP_MM = 10.0
 #: Pour surface band: cast-surface points this close below a piece's top are on the open face.
 OPEN_FACE_BAND_MM = 1e-3
 
+#: Each supply line's inner end, inside the cast, is sealed with this much silicone sealant
+#: (mm) before the pour; open, it would fill with rubber (the design's line ends flush there).
+LINE_PLUG_MM = 3.0
+
 #: Actuator part role of the embedded supply lines; they run on ``features.seat_depth`` beyond
 #: the tray's outer wall so they can be gripped.
 TUBE_ROLE = "inlet"
@@ -89,7 +93,10 @@ def make(
         base = (tube_start, centre[1], centre[2])
         length = float(tb[1][0]) - tube_start
         outer = Solid.cylinder(r_out, length, axis="x", base=base, segments=segments)
-        bore = Solid.cylinder(p.supply_tube_id / 2, length, axis="x", base=base, segments=segments)
+        # the inner end is sealed (step 6), or the rubber would run into the lumen
+        bore = Solid.cylinder(
+            p.supply_tube_id / 2, length - LINE_PLUG_MM, axis="x", base=base, segments=segments
+        )
         tube_inserts.append((t, (outer - bore).transform(pc), outer.transform(pc)))
     supports = []
     for name, x0, x1, with_holes in (
@@ -156,8 +163,9 @@ def make(
                 solid,
                 "insert",
                 t.material,
-                notes=f"silicone tubing {p.supply_tube_od:g}/{p.supply_tube_id:g} mm, threaded "
-                "through the base support; stays embedded",
+                notes=f"silicone tubing {p.supply_tube_od:g}/{p.supply_tube_id:g} mm, its inner "
+                f"end sealed ({LINE_PLUG_MM:g} mm), threaded through the base support; stays "
+                "embedded",
             )
         )
 
@@ -340,9 +348,12 @@ def _steps(actuator, pieces, chambers, supports, tubes) -> list[Step]:
         ),
         ("Lay the film in the tray between the supports, centred in the layer.", "3.1 step 5"),
         (
-            f"Thread the {len(tubes)} supply lines ({p.supply_tube_od:g}/{p.supply_tube_id:g} mm "
-            "silicone tubing), one above and one below the film, through the base support and "
-            "the tray's slots.",
+            f"Seal one end of each of the {len(tubes)} supply lines ({p.supply_tube_od:g}/"
+            f"{p.supply_tube_id:g} mm silicone tubing) with {LINE_PLUG_MM:g} mm of silicone "
+            "sealant and let it set; thread them, sealed end first, one above and one below "
+            "the film, through the base support and the tray's slots, and close the slots "
+            "over the lines with modelling clay (the rubber seeps past the support's "
+            "clearance).",
             "3.1 step 6",
         ),
         (

@@ -235,3 +235,28 @@ def test_off_round_design_stays_closed_once_stored_as_float32():
     place = piece_placements(act, ms.features)["channel-layer-top"]
     raw = act.chambers[0].solid.transform(place)
     assert raw.stl_edge_defects() == 0
+
+
+def test_each_supply_line_is_sealed_at_its_inner_end(ms, ribbed):
+    """The lines end inside the cast: an open end would fill with rubber (the design's lumen
+    ends flush there). The insert is the tube with LINE_PLUG_MM of sealant at that end: a full
+    disc in section there, an annulus before it; the steps say to seal and to clay the slots."""
+    import math
+
+    from fabkit.molds.lamination import LINE_PLUG_MM
+
+    p = ribbed.params
+    r_out, r_in = p.supply_tube_od / 2, p.supply_tube_id / 2
+    turn = np.array([[0.0, 0, -1, 0], [0, 1, 0, 0], [1, 0, 0, 0], [0, 0, 0, 1]])  # x -> z
+    for side in ("agonist", "antagonist"):
+        tube = ms.part(f"supply-line-{side}").assembled.transform(turn)
+        end = float(tube.bounds[1][2])
+
+        def area(x, tube=tube):
+            return tube.manifold.slice(x).area()
+
+        disc, ring = math.pi * r_out**2, math.pi * (r_out**2 - r_in**2)
+        assert area(end - LINE_PLUG_MM / 2) == pytest.approx(disc, rel=0.02)
+        assert area(end - LINE_PLUG_MM - 1.0) == pytest.approx(ring, rel=0.03)
+    text = " ".join(s.text for s in ms.steps)
+    assert f"with {LINE_PLUG_MM:g} mm of silicone sealant" in text and "modelling clay" in text
