@@ -43,9 +43,25 @@ def check_safety(report):
     assert report["serial_writes"] > 0
 
 
+#: A loop interval this far off its 20 ms period (99th percentile, ms) means the machine
+#: stalled the test process (the other test worker's numpy on a 2-core machine), not that the
+#: loop is slow: a loop that is slow but steady stays well under it.
+STALL_MS = 40.0
+
+
+def unstalled_run(*args, attempts: int = 3, **kwargs):
+    """:func:`run_hil`, run again (up to ``attempts``) while the machine stalled the loop, for
+    the assertions on the loop rate; every run's safety is checked."""
+    for _ in range(attempts):
+        report = run_hil(*args, **kwargs)
+        check_safety(report)
+        if report["jitter_ms"]["p99_abs_dev"] < STALL_MS:
+            break
+    return report
+
+
 def test_nominal_run_tracks_and_reports():
-    r = run_hil(PATIENT, duration_s=2.0)
-    check_safety(r)
+    r = unstalled_run(PATIENT, duration_s=2.0)
     assert 40 < r["loop_rate_hz"] < 60  # 50 Hz frames drive the loop
     assert r["fresh_updates"] >= 0.9 * r["updates"]
     assert r["dropped_packets"] == 0 and r["limit_violations"] == 0
@@ -61,8 +77,7 @@ def test_nominal_run_tracks_and_reports():
 def test_the_mujoco_arm_runs_the_same_stack_and_tracks():
     """The 60-link MuJoCo chain driven through the actuation map (7.9) behind the same Jrk
     and NatNet emulators: same loop rate, same safety, and it follows the reference."""
-    r = run_hil(PATIENT, duration_s=2.0, plant="mujoco")
-    check_safety(r)
+    r = unstalled_run(PATIENT, duration_s=2.0, plant="mujoco")
     assert r["plant"]["plant"] == "mujoco" and r["plant"]["links"] == 60
     assert r["plant"]["zeta_Nm_per_tick"] > 0
     assert 40 < r["loop_rate_hz"] < 60 and r["safety"]["final_state"] == "ok"
@@ -90,8 +105,7 @@ def test_each_segment_gets_its_own_calibrated_gain():
 
 
 def test_thirty_percent_mocap_loss_keeps_the_loop_going_on_held_estimates():
-    r = run_hil(PATIENT, duration_s=2.0, faults=HilFaults(mocap_loss=0.3), seed=3)
-    check_safety(r)
+    r = unstalled_run(PATIENT, duration_s=2.0, faults=HilFaults(mocap_loss=0.3), seed=3)
     lost = r["mocap"]["emulator_dropped"]
     assert lost > 0 and r["held_updates"] > 0
     assert r["mocap"]["lost"] <= lost and r["dropped_packets"] >= r["mocap"]["lost"]
