@@ -160,8 +160,8 @@ class Pour:
     upside_down: bool = False
 
     @property
-    def up(self) -> np.ndarray:
-        """The pour's 4x4 turn from its stage's frame into one with +z up."""
+    def as_poured(self) -> np.ndarray:
+        """The 4x4 turn from the pour's stage frame into the frame it is poured in (+z up)."""
         return np.diag([1.0, -1.0, -1.0, 1.0]) if self.upside_down else np.eye(4)
 
     @property

@@ -504,6 +504,8 @@ def _floating_parts(embedded, sheet: str | None, cast: Solid, held: list[Solid],
 
     c_lo, c_hi = cast.bounds
     moves = [np.eye(3)[k] * sign * HELD_TOL_MM for k in range(3) for sign in (1.0, -1.0)]
+    # the unfilled rubber's density: a filled mix (the fish tail's glass bubbles) is lighter,
+    # so a part denser than the rubber sinks in either
     liquid = get_material(rubber).density_kg_m3
     sinking, notes = [], []
     for part, solid in embedded:

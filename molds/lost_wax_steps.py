@@ -80,7 +80,8 @@ def _core_mold_stage(chambers, rod_solids, f: MoldFeatures):
         (f_lo[0] - c, f_lo[1] - c, top_z - RIM_MM - 1.0), (f_hi[0] + c, f_hi[1] + c, top_z)
     )
     plate = (plate + rim) - recess
-    split = ", ".join(sorted({f"{z:.2f}" for z in _rod_axes(rod_solids)})) or "none"
+    axes = sorted({f"{z:.2f}" for z in _rod_axes(rod_solids)})
+    split = f"the rods' axes (z = {', '.join(axes)} mm)" if axes else "the cores' undersides"
     upper, lower_name = "core-mold-rubber-top", "core-mold-rubber-bottom"
     parts = [
         MoldPart.from_assembled(
@@ -102,7 +103,7 @@ def _core_mold_stage(chambers, rod_solids, f: MoldFeatures):
             pull=(0, 0, 1),
             order=2,
             stage=CORE_STAGE,
-            notes=f"from the rods' axes (z = {split} mm) up; poured first, upside down",
+            notes=f"from {split} up; poured first, upside down",
         ),
         MoldPart.from_assembled(
             "core-model",
@@ -268,6 +269,7 @@ def _steps(
     bw = get_material(WAX)
     cm = get_material(CORE_MOLD_MATERIAL)
     top_pour, bottom_pour = core_pours
+    level = "rods' axes" if rods else "cores' undersides"
     wax_ml = mm3_to_ml(wax.volume)
     wax_g = wax.volume * bw.density_kg_m3 * 1e-6
     rod_txt = (
@@ -288,7 +290,7 @@ def _steps(
             "Print the core model solid (100 % infill, so that it sinks in the rubber), the "
             "plate and the frame. Stand the core model far faces down in the plate's recesses "
             f"and the frame in the plate's rim; pour {mm3_to_ml(top_pour.volume_mm3):.1f} ml "
-            f"of {cm.name} around it, up to the rods' axes {_level(top_pour)} mm above the "
+            f"of {cm.name} around it, up to the {level} {_level(top_pour)} mm above the "
             "plate, and let it cure (Fig. 3-11 A).",
             "3.3 step 2",
         ),

@@ -419,7 +419,7 @@ def check_pour_access(ms: MoldSet, parts: dict[str, Solid]) -> CheckResult:
     is a point or a line, cannot be filled. A set read back from files has its pours (`pours/`)."""
     sealed, found, regions = [], [], 0
     for pour in ms.pours:
-        up = pour.up
+        up = pour.as_poured
         present = [
             parts[p.name].transform(up)
             for p in ms.stage_parts(pour.stage)
@@ -462,7 +462,7 @@ def check_trapped_air(ms: MoldSet) -> CheckResult:
     found = [
         (pocket, pour.name)
         for pour in ms.pours
-        for pocket in air_pockets(pour.solid.transform(pour.up))
+        for pocket in air_pockets(pour.solid.transform(pour.as_poured))
     ]
     worst = max(found, key=lambda f: f[0].volume_mm3, default=None)
     if not ms.pours:
