@@ -6,8 +6,10 @@ piece's lowest face at z = 0):
 
 - the constraint-layer tray (Fig. 3-8 f) with seats for the two printed constraint supports
   (Fig. 3-8 d; for one segment a support at each end) and slots for the embedded supply lines,
-  which are threaded through the base support; the laser-cut film (Fig. 3-8 c) and the lines
-  are embedded by the first pour (steps 1-9);
+  which are threaded through the base support, sealed at their inner ends; the laser-cut film
+  (Fig. 3-8 c), which reaches no support, is laid on the layer's first pour (up to its
+  underside; it would sink in the liquid rubber), and the second pour embeds it and the upper
+  line (steps 1-9);
 - one channel-layer tray per channel layer (steps 10-11): a frame with a pocket in its floor
   holding a printed pattern plate that carries the channel positives, so each layer comes out
   with its channels open on the face that is laminated (that face lies on the plate, the outer
@@ -33,7 +35,7 @@ from fabkit.units import mm3_to_ml
 
 from . import check_morphology
 from .base import CAST_STAGE, MoldPart, MoldSet, OpenFace, Pour, Step
-from .features import MoldFeatures
+from .features import MoldFeatures, split_at
 
 log = logging.getLogger(__name__)
 
@@ -230,16 +232,28 @@ def make(
             )
         )
 
+    # the film, denser than the rubber and held by nothing (it stops film_margin short of the
+    # supports), would sink: the layer is poured up to its underside, the film laid on it
+    film_bottom = float(film.solid.transform(pc).bounds[0][2])
+    under, over = split_at(pieces["constraint-layer"], film_bottom)
     pours = [
         Pour(
             "constraint-layer",
             constraint.material,
-            pieces["constraint-layer"],
+            under,
             1,
             CAST_STAGE,
-            "around the film, the supply lines and the supports (step 7); degassed again in "
-            "the mold (step 8)",
-        )
+            "up to the film's underside, around the lower supply line and the supports (step 7)",
+        ),
+        Pour(
+            f"constraint-layer-over-{film.name}",
+            constraint.material,
+            over,
+            2,
+            CAST_STAGE,
+            "over the film laid on the cured layer and the upper supply line (step 7); degassed "
+            "again in the mold (step 8)",
+        ),
     ]
     for i, layer in enumerate(layers):
         pours.append(
@@ -247,7 +261,7 @@ def make(
                 layer.name,
                 layer.material,
                 pieces[layer.name],
-                2 + i,
+                3 + i,
                 CAST_STAGE,
                 "into its channel tray, laminated face down on the pattern plate (step 11)",
             )
@@ -264,7 +278,7 @@ def make(
                 (float(hi[0] + 1), float(hi[1] + 1), float(hi[2] + 1)),
             )
         )
-    steps = _steps(actuator, pieces, placed_chambers, supports, tube_inserts)
+    steps = _steps(actuator, pieces, placed_chambers, supports, tube_inserts, pours[:2])
     return MoldSet(
         design=actuator.morphology,
         process=PROCESS,
@@ -281,7 +295,7 @@ def make(
             "the three pieces are cast side by side in one layout; cast_placement places the "
             "constraint layer, the channel layers are placed by lamination.piece_placements",
             "the film is cut to the design's outline; with film_margin > 0 it does not reach "
-            "the supports and is laid on the supply lines' level by hand before the pour",
+            "the supports, so the constraint layer is poured in two, under and over it",
         ),
     )
 
@@ -322,17 +336,23 @@ def film_files(ms: MoldSet) -> dict[str, bytes]:
     return {f"film/{film.name}.dxf": dxf_bytes(polys), f"film/{film.name}.svg": svg_bytes(polys)}
 
 
-def _steps(actuator, pieces, chambers, supports, tubes) -> list[Step]:
-    """Process 3.1 steps 1-12 with this design's parts and quantities."""
+def _steps(actuator, pieces, chambers, supports, tubes, layer_pours) -> list[Step]:
+    """Process 3.1 steps 1-12 with this design's parts and quantities; ``layer_pours`` are the
+    constraint layer's two pours, under and over the film."""
     p = actuator.params
     body = get_material(p.body_material)
     film = get_material(p.film_material)
-    cl_ml = mm3_to_ml(pieces["constraint-layer"].volume)
+    under_ml, over_ml = (mm3_to_ml(q.volume_mm3) for q in layer_pours)
+    level = float(layer_pours[0].solid.bounds[1][2] - layer_pours[0].solid.bounds[0][2])
     layer_ml = [mm3_to_ml(pieces[n].volume) for n in pieces if n != "constraint-layer"]
     # laminated faces: the layers' open faces minus the channel openings
     open_area = sum(s.manifold.slice(float(s.bounds[0][2]) + 1e-3).area() for _, s in chambers)
     laminated = 2 * p.length * p.width - open_area
     x_feed = p.end_wall + p.channel_thickness / 2
+    split = layer_pours[0].solid.bounds[1][2]
+    lower = [t.name for t, _, env in tubes if float(env.bounds[1][2]) <= split + 1e-9]
+    upper = [t.name for t, _, _ in tubes if t.name not in lower]
+    line = f"{p.supply_tube_od:g}/{p.supply_tube_id:g} mm silicone tubing"
     steps = [
         (
             f"Print the {len(supports)} constraint supports ({p.width:g} x "
@@ -343,22 +363,36 @@ def _steps(actuator, pieces, chambers, supports, tubes) -> list[Step]:
         ("Place the supports into their seats at both ends of the tray.", "3.1 step 3"),
         (
             f"Laser-cut the {p.length - 2 * p.film_margin:g} x {p.width - 2 * p.film_margin:g} mm "
-            f"constraint film from a {p.film_thickness:g} mm {film.name} sheet (film DXF/SVG).",
+            f"constraint film from {p.film_thickness:g} mm {film.name} (film DXF/SVG).",
             "3.1 step 4",
         ),
-        ("Lay the film in the tray between the supports, centred in the layer.", "3.1 step 5"),
         (
-            f"Seal one end of each of the {len(tubes)} supply lines ({p.supply_tube_od:g}/"
-            f"{p.supply_tube_id:g} mm silicone tubing) with {LINE_PLUG_MM:g} mm of silicone "
-            "sealant and let it set; thread them, sealed end first, one above and one below "
-            "the film, through the base support and the tray's slots, and close the slots "
-            "over the lines with modelling clay (the rubber seeps past the support's "
-            "clearance).",
+            f"Seal one end of each of the {len(tubes)} supply lines ({line}) with "
+            f"{LINE_PLUG_MM:g} mm of silicone sealant and let it set. Thread the "
+            f"{' and '.join(lower)}, sealed end first, through the base support's lower hole "
+            "and the tray's slot, and close the slot over it with modelling clay (the rubber "
+            "seeps past the support's clearance).",
             "3.1 step 6",
         ),
         (
-            f"Mix and degas {body.name}; pour {cl_ml:.1f} ml into the constraint-layer tray, "
-            "embedding film, lines and supports.",
+            f"Mix and degas {body.name}; pour {under_ml:.1f} ml into the constraint-layer tray, "
+            f"up to the film's underside ({level:.2f} mm deep), degas it again and let it cure "
+            f"({body.cure_time_min:g} min).",
+            "3.1 step 7",
+        ),
+        (
+            "Lay the film on the cured layer between the supports, "
+            f"{p.film_margin:g} mm in from the tray's walls (it would sink in the liquid rubber).",
+            "3.1 step 5",
+        ),
+        (
+            f"Thread the {' and '.join(upper)} over the film through the base support's upper "
+            "hole and the tray's slot, sealed end first, and clay the slot.",
+            "3.1 step 6",
+        ),
+        (
+            f"Mix and degas {body.name}; pour {over_ml:.1f} ml over the film and the line, "
+            "embedding them and the supports.",
             "3.1 step 7",
         ),
         (

@@ -76,14 +76,34 @@ def test_pours_order_and_volumes(ms, ribbed):
     pours = sorted(ms.pours, key=lambda p: p.order)
     assert [p.name for p in pours] == [
         "constraint-layer",
+        "constraint-layer-over-constraint-film",
         "channel-layer-top",
         "channel-layer-bottom",
     ]
-    for pour in pours:
+    for pour in pours[2:]:
         design = ribbed.part(pour.name)
         assert pour.material == design.material == "ecoflex-00-30"
         assert pour.volume_mm3 == pytest.approx(design.solid.volume, rel=5e-3)
+    # the constraint layer in two pours, under and over the film
+    layer = ribbed.part("constraint-layer").solid.volume
+    assert pours[0].volume_mm3 + pours[1].volume_mm3 == pytest.approx(layer, rel=5e-3)
     assert ms.cast.volume == pytest.approx(sum(p.volume_mm3 for p in pours), rel=1e-6)
+
+
+def test_the_film_is_laid_on_the_cured_first_pour(ms, ribbed):
+    """The acetal film (1.41 g/cm^3) stops film_margin short of the supports and the walls,
+    held by nothing: in the liquid Ecoflex (1.07 g/cm^3) it would sink onto the lower line.
+    The layer is poured up to its underside, the film laid on it, then the rest poured over."""
+    film = ms.part("constraint-film").assembled
+    under, over = sorted(ms.pours, key=lambda p: p.order)[:2]
+    assert under.solid.bounds[1][2] == pytest.approx(film.bounds[0][2], abs=1e-9)
+    assert over.solid.bounds[0][2] == pytest.approx(film.bounds[0][2], abs=1e-9)
+    lower = ms.part("supply-line-antagonist").assembled
+    assert lower.bounds[1][2] < film.bounds[0][2]  # embedded by the first pour
+    texts = [s.text for s in ms.steps]
+    lay = next(i for i, t in enumerate(texts) if t.startswith("Lay the film on the cured layer"))
+    assert "up to the film's underside" in texts[lay - 1]
+    assert "supply-line-agonist over the film" in texts[lay + 1]
 
 
 def test_channel_layers_cast_open_face_down(ms, ribbed):
@@ -114,8 +134,11 @@ def test_film_outline_has_the_film_dimensions(ms, ribbed):
 
 
 def test_steps_are_process_3_1(ms):
-    assert [s.number for s in ms.steps] == list(range(1, 13))
-    assert [s.section for s in ms.steps] == [f"3.1 step {i}" for i in range(1, 13)]
+    assert [s.number for s in ms.steps] == list(range(1, len(ms.steps) + 1))
+    sections = [int(s.section.removeprefix("3.1 step ")) for s in ms.steps]
+    assert set(sections) == set(range(1, 13))  # every step of Process 3.1
+    # in its order, but for the film, laid on the first half of the pour (steps 5-7)
+    assert sections == [1, 2, 3, 4, 6, 7, 5, 6, 7, 8, 9, 10, 11, 12]
     assert "thin layer" in ms.steps[-1].text and "mm^2" in ms.steps[-1].text
 
 
@@ -189,7 +212,7 @@ def test_cli_round_trip(tmp_path):
     assert made.exit_code == 0, made.output
     manifest = json.loads(made.output)
     assert manifest["process"] == "lamination"
-    assert [p["order"] for p in manifest["pours"]] == [1, 2, 3]
+    assert [p["order"] for p in manifest["pours"]] == [1, 2, 3, 4]
     checked = runner.invoke(cli, ["mold", "check", str(out), "--json"])
     assert checked.exit_code == 0, checked.output
     report = json.loads(checked.output)
