@@ -128,8 +128,10 @@ def _parse_quantity(text: str | float | int, unit: str, *, parameter: str) -> fl
     try:
         return convert(number, given, unit)
     except ValidationError:
+        kind = _UNITS[unit.lower()][0]
+        article = "an" if kind[0] in "aeiou" else "a"
         raise ValidationError(
-            f"{parameter} = {text!r}: unit '{given}' is not a {_UNITS[unit.lower()][0]}",
+            f"{parameter} = {text!r}: unit '{given}' is not {article} {kind} (want e.g. {unit})",
             parameter=parameter,
             value=text,
         ) from None

@@ -356,7 +356,12 @@ def _steps(actuator: Actuator, pours, f: MoldFeatures) -> list[Step]:
             "set into the rim of the bottom piece with the extruded core feature.",
             "3.2 step 1",
         ),
-        (f"Insert the {n} pins ({pin_spec(actuator, f)}) into the bottom piece.", "3.2 step 2"),
+        (
+            f"Ream the bottom piece's {n} pin sockets to {p.channel_diameter:g} mm (printed "
+            "holes come out undersize; the sockets, drawn at the pin's size, hold the pins "
+            f"upright) and push in the {n} pins ({pin_spec(actuator, f)}).",
+            "3.2 step 2",
+        ),
         (
             f"Slide the {p.inlet_outer_diameter:g} mm x {p.inlet_length:g} mm inlet tube "
             "sections onto the pins down to the bottom piece.",

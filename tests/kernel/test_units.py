@@ -49,3 +49,16 @@ def test_round_trips(x):
 
 def test_volume_conversion():
     assert mm3_to_ml(1000.0) == 1.0
+
+
+@pytest.mark.parametrize(
+    ("text", "unit", "message"),
+    [
+        ("12kPa", "mm", "unit 'kPa' is not a length (want e.g. mm)"),
+        ("3mm", "rad", "unit 'mm' is not an angle (want e.g. rad)"),
+    ],
+)
+def test_a_unit_of_the_wrong_kind_is_named_with_one_that_fits(text, unit, message):
+    with pytest.raises(ValidationError) as err:
+        parse_quantity(text, unit, parameter="--x")
+    assert str(err.value).startswith(f"--x = '{text}': {message}")

@@ -228,3 +228,18 @@ def test_the_bottom_pieces_rim_locates_the_halves(ms):
     r = check_withdrawal(late, late.assembled_parts())
     assert not r.passed and r.part in ("outer-half-a", "outer-half-b")
     assert "Pull off the bottom piece" in ms.steps[8].text and "rim" in ms.steps[0].text
+
+
+def test_the_pin_sockets_are_drawn_at_the_pins_size_and_reamed(ms, cyl):
+    """The sockets hold the pins upright, so they are the pins' own size (no clearance: 0.1 mm
+    of play in a 5 mm socket would tilt a pin's tip by 1 mm); printed holes come out
+    undersize, so the steps say to ream them."""
+    parts = ms.assembled_parts()
+    bottom = parts["bottom-piece"]
+    for side in ("agonist", "antagonist"):
+        pin = parts[f"pin-{side}"]
+        assert (bottom & pin).volume == pytest.approx(0.0, abs=1e-6)
+        assert (bottom & pin.translate((0.0, 0.05, 0.0))).volume > 0  # no play sideways
+    assert f"Ream the bottom piece's 2 pin sockets to {cyl.params.channel_diameter:g} mm" in (
+        ms.steps[1].text
+    )
