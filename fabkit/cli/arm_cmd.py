@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import click
 import numpy as np
 
 from fabkit.cli.common import json_option
 from fabkit.cli.output import emit_json, emit_table
-from fabkit.errors import ValidationError
+from fabkit.errors import ExportError, ValidationError
 
 _arm_options = [
     click.option(
@@ -156,6 +158,9 @@ def plan(
                 parameter=option,
                 value=path,
             )
+        if path is not None and Path(path).exists() and not force:
+            # before any work: a refused GIF must not leave a new PNG beside the old GIF
+            raise ExportError(f"{option} = {path} exists; pass --force to overwrite")
     env = load_environment(env_path)
     _, model = _model(segment, count, effector, q_limit, env)
     if not env.goals:

@@ -120,8 +120,10 @@ def test_cli_arm_plan_animates_to_a_readable_gif_and_refuses_other_names(tmp_pat
     assert gif.read_bytes()[:6] in (b"GIF87a", b"GIF89a")
     assert stat.S_IMODE(gif.stat().st_mode) == 0o644  # as every other file fabkit writes
     assert sorted(p.name for p in tmp_path.iterdir()) == ["plan.gif"]  # no temp file left
-    again = CliRunner().invoke(cli, [*args, str(gif)])
+    png = tmp_path / "plan.png"
+    again = CliRunner().invoke(cli, [*args, str(gif), "--plot", str(png)])
     assert again.exit_code != 0 and "--force" in again.output
+    assert not png.exists()  # refused before any work: no new PNG beside the old GIF
     mp4 = tmp_path / "plan.mp4"
     wrong = CliRunner().invoke(cli, [*args, str(mp4)])
     assert wrong.exit_code == 2 and "--animate" in wrong.output and "*.gif" in wrong.output
