@@ -146,6 +146,7 @@ def test_pareto_front():
     assert sorted(pareto_front(pts, (True, True))) == [2]
 
 
+@pytest.mark.slow
 def test_killed_sweep_resumes_with_nothing_lost_or_duplicated(tmp_path):
     spec_path = tmp_path / "kill.toml"
     spec_path.write_text(

@@ -125,6 +125,7 @@ def test_unexcited_data_is_refused():
         derivatives(np.r_[np.linspace(0, 1, 50), 1.5], np.zeros(51))
 
 
+@pytest.mark.slow
 def test_identification_reproduction_on_mujoco_arm():
     """7.2.1.2: 1 N m on each segment (one experiment per segment, from q_FEM = 0, 10 s at
     25 Hz), identified with (7.1) over all six runs. The chain's series stiffness and damping

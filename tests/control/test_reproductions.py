@@ -48,6 +48,7 @@ def test_fig7_6_rejects_bad_frequencies():
         fig7_6([0.0])
 
 
+@pytest.mark.slow
 def test_surface_tracing_reduced_impedance_reaches_the_wall_and_beats_the_benchmark():
     from fabkit.control.reproductions import SURFACE_WALL_X_M, surface_tracing
 
@@ -65,6 +66,7 @@ def test_surface_tracing_reduced_impedance_reaches_the_wall_and_beats_the_benchm
     assert result["thesis"]["impedance_final_error_m"]["mean"] == 2e-3
 
 
+@pytest.mark.slow
 def test_surface_tracing_mid_span_target_holds_the_contact_and_arrives():
     """The mid-span target (y = -0.5 m) used to bounce off the wall at ~8 Hz (touching ~10 % of
     the samples) and end 1-2 cm away; with the integral of 6.6 held through the exploration
@@ -83,6 +85,7 @@ def test_surface_tracing_mid_span_target_holds_the_contact_and_arrives():
     assert run["final_error_m"] < 3e-3  # measured 8e-4 m after 12 s; 1.2 cm before
 
 
+@pytest.mark.slow
 def test_reproduce_fig7_6_quick_cli_json_and_plot(tmp_path):
     png = tmp_path / "fig7-6.png"
     result = CliRunner().invoke(

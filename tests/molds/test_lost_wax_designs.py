@@ -443,7 +443,10 @@ def test_lost_wax_refuses_a_design_without_a_chamber():
     assert "fabkit actuator export hand" in err.value.hint
 
 
-@pytest.mark.parametrize("name", DESIGNS)
+@pytest.mark.parametrize(
+    "name",
+    [pytest.param("fish_tail", marks=pytest.mark.slow), "finger"],  # the fish: 15-28 s
+)
 def test_cli_export_and_check_round_trip(tmp_path, name):
     out = tmp_path / name
     runner = CliRunner()
@@ -521,6 +524,7 @@ def _pleated_molds_verify(kw) -> bool:
     return act.check() == [] and make_mold_set(act, "lost-wax").report.passed
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "kw", FIXED_OFF_ROUND, ids=[f"{kw['pleat_count']}-pleats" for kw in FIXED_OFF_ROUND]
 )
@@ -639,6 +643,7 @@ def _fish_molds_verify(kw) -> bool:
     return act.check() == [] and make_mold_set(act, "lost-wax").report.passed
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kw", FISH_OFF_ROUND, ids=["mold-20", "body-18", "lid-6"])
 def test_fish_tail_molds_off_round_numbers_verify(kw):
     assert _fish_molds_verify(kw)
