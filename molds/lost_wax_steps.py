@@ -68,7 +68,8 @@ def _core_mold_stage(chambers, rod_solids, f: MoldFeatures):
     model = model + boss
     rubber_space = Solid.box_between(s_lo, s_hi)
     rubber = rubber_space - model
-    lower = _below_the_rods(rod_solids, s_lo, s_hi, float(lo[2]))
+    rod_axes = _rod_axes(rod_solids)
+    lower = _below_the_rods(rod_axes, s_lo, s_hi, float(lo[2]))
     bottom_half, top_half = rubber & lower, rubber - lower
     f_lo = np.array([s_lo[0] - w, s_lo[1] - w, s_lo[2]])
     f_hi = np.array([s_hi[0] + w, s_hi[1] + w, top_z])
@@ -80,7 +81,7 @@ def _core_mold_stage(chambers, rod_solids, f: MoldFeatures):
         (f_lo[0] - c, f_lo[1] - c, top_z - RIM_MM - 1.0), (f_hi[0] + c, f_hi[1] + c, top_z)
     )
     plate = (plate + rim) - recess
-    axes = sorted({f"{z:.2f}" for z in _rod_axes(rod_solids)})
+    axes = sorted({f"{z:.2f}" for z in rod_axes})
     split = f"the rods' axes (z = {', '.join(axes)} mm)" if axes else "the cores' undersides"
     upper, lower_name = "core-mold-rubber-top", "core-mold-rubber-bottom"
     parts = [
@@ -179,10 +180,9 @@ def _rod_axes(rod_solids) -> list[float]:
     return out
 
 
-def _below_the_rods(rod_solids, s_lo, s_hi, model_bottom: float) -> Solid:
-    """The region under the split: below the rods' axes, or, with no rod, below the core
-    model. The top half is poured to that level, so every rod must lie at it."""
-    axes = _rod_axes(rod_solids)
+def _below_the_rods(axes: list[float], s_lo, s_hi, model_bottom: float) -> Solid:
+    """The region under the split: below the rods' axes (:func:`_rod_axes`), or, with no rod,
+    below the core model. The top half is poured to that level, so every rod must lie at it."""
     z = min(axes, default=model_bottom)
     if axes and max(axes) - z > LEVEL_ROD_TOL_MM:
         raise GeometryError(

@@ -62,7 +62,7 @@ def test_a_one_piece_rubber_locks_the_core_model(sets, monkeypatch):
     monkeypatch.setattr(
         steps,
         "_below_the_rods",
-        lambda rods, s_lo, s_hi, bottom: Solid.box_between(
+        lambda axes, s_lo, s_hi, bottom: Solid.box_between(
             s_lo - 1.0, (s_hi[0] + 1.0, s_hi[1] + 1.0, bottom)
         ),
     )
@@ -171,10 +171,11 @@ def test_rods_at_two_heights_are_refused():
         Solid.cylinder(1.0, 50.0, axis="x", base=(0, 10.0, 6.0)),
     ]
     with pytest.raises(GeometryError, match=r"z = 5\.00, 6\.00 mm.*one level"):
-        steps._below_the_rods(rods, np.array([-5.0, -5, 0]), np.array([55.0, 15, 10]), 3.0)
+        axes = steps._rod_axes(rods)
+        steps._below_the_rods(axes, np.array([-5.0, -5, 0]), np.array([55.0, 15, 10]), 3.0)
     tilted = [Solid.cylinder(1.0, 50.0, axis="x").transform(_tilt(0.1))]
     with pytest.raises(GeometryError, match="up and down"):
-        steps._below_the_rods(tilted, np.array([-5.0, -5, -10]), np.array([55.0, 5, 10]), -8.0)
+        steps._rod_axes(tilted)
 
 
 def _tilt(angle: float) -> np.ndarray:
