@@ -25,10 +25,10 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
-import manifold3d as m3d
 import numpy as np
 
 from fabkit.errors import GeometryError
@@ -53,12 +53,12 @@ WITHDRAW_LIMIT_MM3 = 0.05
 BED_LIMIT = 1.0  # largest extent / bed size
 
 #: Coverage sampling: points on the cast surface (area-uniform, fixed seed), each probed this
-#: far outside the surface with a cube of PROBE_MM. Not a clearance further: the cast touches
-#: its molds and inserts (the clearance is between printed parts), and a probe sent past it
-#: crosses thin inserts into cast again (the fish tail's 0.5 mm film at 0.5 mm clearance).
+#: far outside the surface (inside a part or not, by winding number). Not a clearance
+#: further: the cast touches its molds and inserts (the clearance is between printed parts),
+#: and a probe sent past it crosses thin inserts into cast again (the fish tail's 0.5 mm
+#: film at 0.5 mm clearance).
 COVERAGE_SAMPLES = 4000
 COVERAGE_EPS_MM = 0.05
-PROBE_MM = 0.01
 SAMPLE_SEED = 0
 
 #: Withdrawal: the moving part is tested at these fractions of its extent along the pull
@@ -175,25 +175,29 @@ class VerificationReport:
 # ---- geometry helpers -----------------------------------------------------------------------
 
 
-def points_inside(solid: Solid, points: np.ndarray, size: float = PROBE_MM) -> np.ndarray:
-    """Boolean mask of ``points`` inside ``solid``: tiny cube probes are united into one
-    manifold and intersected with the solid in one boolean; a probe is inside when any vertex
-    of the intersection lies in it."""
+def points_inside(solid: Solid, points: np.ndarray) -> np.ndarray:
+    """Boolean mask of ``points`` inside ``solid``: its winding number about each point is
+    not zero (exact for a closed, oriented manifold; a point on the surface may go either
+    way, so callers probe off it)."""
     pts = np.asarray(points, float).reshape(-1, 3)
     if len(pts) == 0 or solid.is_empty:
         return np.zeros(len(pts), bool)
-    cube = m3d.Manifold.cube((size, size, size), center=True)
-    probes = m3d.Manifold.batch_boolean([cube.translate(tuple(p)) for p in pts], m3d.OpType.Add)
-    hit = probes ^ solid.manifold
-    if hit.is_empty():
-        return np.zeros(len(pts), bool)
-    verts = np.asarray(hit.to_mesh().vert_properties, float)[:, :3]
-    from scipy.spatial import cKDTree
+    return np.asarray(solid.manifold.winding_number(pts), int) != 0
 
-    dist, idx = cKDTree(pts).query(verts, distance_upper_bound=size)
-    mask = np.zeros(len(pts), bool)
-    mask[idx[np.isfinite(dist)]] = True
-    return mask
+
+def points_inside_any(solids: Iterable[Solid], points: np.ndarray) -> np.ndarray:
+    """Boolean mask of ``points`` inside any of ``solids`` (the same as inside their union,
+    without computing it): each solid is asked only about the points in its bounding box."""
+    pts = np.asarray(points, float).reshape(-1, 3)
+    inside = np.zeros(len(pts), bool)
+    for solid in solids:
+        if solid.is_empty:
+            continue
+        lo, hi = solid.bounds
+        ask = ~inside & np.all((pts >= lo) & (pts <= hi), axis=1)
+        if ask.any():
+            inside[ask] = points_inside(solid, pts[ask])
+    return inside
 
 
 # ---- the checks -----------------------------------------------------------------------------
@@ -216,11 +220,12 @@ def check_closed(ms: MoldSet) -> CheckResult:
 def check_intrusion(ms: MoldSet, parts: dict[str, Solid]) -> CheckResult:
     cast_v = ms.cast.volume
     stage = ms.stage_parts(CAST_STAGE)
-    # one boolean for all parts; attribute to single parts only when something intrudes
-    # vol(A & B) = vol(A) + vol(B) - vol(A | B): the union is much cheaper than the
-    # intersection where cores share the cast's cavity walls face for face
-    cover = _stage_union(ms, parts, CAST_STAGE)
-    total = (cover.volume + cast_v - (cover + ms.cast).volume) / cast_v
+    # one boolean for all parts; attribute to single parts only when something intrudes.
+    # The volumes' sum falls short of the union of the parts and the cast exactly by what
+    # they share, the intrusion among it (a union is much cheaper than an intersection where
+    # cores share the cast's cavity walls face for face)
+    together = _stage_union(ms, parts, CAST_STAGE, with_cast=True).volume
+    total = (sum(p.volume_mm3 for p in stage) + cast_v - together) / cast_v
     worst, who = total, None
     if total > NOISE:
         worst = 0.0
@@ -241,7 +246,6 @@ def check_intrusion(ms: MoldSet, parts: dict[str, Solid]) -> CheckResult:
 def check_coverage(ms: MoldSet, parts: dict[str, Solid]) -> CheckResult:
     import trimesh
 
-    cover = _stage_union(ms, parts, CAST_STAGE)
     mesh = ms.cast.to_trimesh()
     pts, faces = trimesh.sample.sample_surface(mesh, COVERAGE_SAMPLES, seed=SAMPLE_SEED)
     normals = mesh.face_normals[faces]
@@ -251,7 +255,7 @@ def check_coverage(ms: MoldSet, parts: dict[str, Solid]) -> CheckResult:
     if not keep.any():
         return CheckResult("coverage", True, 1.0, COVERAGE_LIMIT, None, "all faces open")
     probe = pts[keep] + normals[keep] * COVERAGE_EPS_MM
-    inside = points_inside(cover, probe)
+    inside = points_inside_any((parts[p.name] for p in ms.stage_parts(CAST_STAGE)), probe)
     frac = float(inside.mean())
     ok = frac >= COVERAGE_LIMIT
     msg = f"{100 * frac:.2f} % of the cast surface (outside open faces) lies against a part"
@@ -298,9 +302,12 @@ def check_overlap(ms: MoldSet, parts: dict[str, Solid]) -> CheckResult:
     worst, who, amount = 0.0, None, 0.0
     for stage in ms.stages:
         items = ms.stage_parts(stage)
-        # the union's volume falls short of the sum exactly by the overlaps
-        union = _stage_union(ms, parts, stage).volume
-        if sum(p.volume_mm3 for p in items) - union <= NOISE * union:
+        # the union's volume falls short of the sum exactly by the overlaps (the cast stage's
+        # union with the cast, shared with the intrusion check, also by any intrusion)
+        with_cast = stage == CAST_STAGE
+        union = _stage_union(ms, parts, stage, with_cast=with_cast).volume
+        total = sum(p.volume_mm3 for p in items) + (ms.cast.volume if with_cast else 0.0)
+        if total - union <= NOISE * union:
             continue
         for i, a in enumerate(items):
             for b in items[i + 1 :]:
@@ -529,12 +536,15 @@ def draft_warnings(ms: MoldSet, parts: dict[str, Solid]) -> list[dict[str, Any]]
     return out
 
 
-def _stage_union(ms: MoldSet, parts: dict[str, Solid], stage: str) -> Solid:
-    """Union of a stage's assembled parts, computed once per verification (cached in
-    ``parts`` under a key no part name can take)."""
-    key = f"\0union:{stage}"
+def _stage_union(
+    ms: MoldSet, parts: dict[str, Solid], stage: str, with_cast: bool = False
+) -> Solid:
+    """Union of a stage's assembled parts (and the cast, ``with_cast``), computed once per
+    verification (cached in ``parts`` under a key no part name can take)."""
+    key = f"\0union:{stage}:{with_cast}"
     if key not in parts:
-        parts[key] = Solid.union_all(parts[p.name] for p in ms.stage_parts(stage))
+        solids = [parts[p.name] for p in ms.stage_parts(stage)]
+        parts[key] = Solid.union_all([*solids, ms.cast] if with_cast else solids)
     return parts[key]
 
 

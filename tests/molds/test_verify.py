@@ -20,6 +20,7 @@ from fabkit.molds.verify import (
     check_overlap,
     check_withdrawal,
     points_inside,
+    points_inside_any,
     verify,
 )
 from fabkit.solid import Solid
@@ -45,6 +46,22 @@ def test_intrusion_fails_when_a_part_moves_2mm_into_the_cast(ms):
     assert r.value > r.limit
     with pytest.raises(MoldCheckError, match="no-intrusion failed: outer-mold-top intrudes"):
         verify(broken).raise_for_failures()
+
+
+def test_parts_overlapping_outside_the_cast_fail_overlap_and_not_intrusion(ms):
+    """The intrusion check's one union holds the cast and every part, so it also sees parts
+    that overlap only each other; it must then measure each part against the cast."""
+    rod = ms.part("support-rod")
+    twin = dataclasses.replace(rod, name="support-rod-twin")
+    doubled = ms.with_parts((*ms.parts, twin))
+    parts = doubled.assembled_parts()
+    intrusion = check_intrusion(doubled, parts)
+    assert intrusion.passed and intrusion.part is None
+    assert intrusion.value == pytest.approx(
+        check_intrusion(ms, ms.assembled_parts()).value, abs=1e-6
+    )
+    overlap = check_overlap(doubled, parts)
+    assert not overlap.passed and overlap.part == "support-rod+support-rod-twin"
 
 
 def test_coverage_fails_without_the_bottom_mold(ms):
@@ -95,6 +112,16 @@ def test_points_inside_matches_a_box():
     box = Solid.box((2, 2, 2))
     pts = np.array([[0, 0, 0], [0.9, 0.9, 0.9], [1.1, 0, 0], [0, 0, -3]])
     assert points_inside(box, pts).tolist() == [True, True, False, False]
+
+
+def test_points_inside_any_is_inside_the_union():
+    a = Solid.box((2, 2, 2))
+    b = Solid.box((2, 2, 2)).translate((1.5, 0, 0))
+    pts = np.random.default_rng(0).uniform(-2, 4, (2000, 3))
+    expected = points_inside(a + b, pts)
+    assert 0 < expected.sum() < len(pts)
+    assert points_inside_any([a, b], pts).tolist() == expected.tolist()
+    assert points_inside_any([Solid.empty(), a], pts).tolist() == points_inside(a, pts).tolist()
 
 
 def test_report_dict_shape(ms):
