@@ -398,21 +398,25 @@ class Solid:
         verts, faces = self.arrays()
         if len(faces) == 0:
             return 0
-        _, ids = np.unique(verts.astype(np.float32), axis=0, return_inverse=True)
-        tri = ids.reshape(-1)[faces]
+        tri = float32_vertex_ids(verts)[faces]
+        collapsed = int(
+            np.count_nonzero(tri[:, 0] == tri[:, 1])
+            + np.count_nonzero(tri[:, 1] == tri[:, 2])
+            + np.count_nonzero(tri[:, 2] == tri[:, 0])
+        )
         directed = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
         directed = directed[directed[:, 0] != directed[:, 1]]
-        n = int(ids.max()) + 1
-        key = directed[:, 0] * n + directed[:, 1]
-        rev = directed[:, 1] * n + directed[:, 0]
-        uniq, counts = np.unique(key, return_counts=True)
-        duplicated = int(np.sum(counts > 1))
-        unmatched = int(np.sum(~np.isin(uniq, rev)))
-        collapsed = int(
-            np.sum(tri[:, 0] == tri[:, 1])
-            + np.sum(tri[:, 1] == tri[:, 2])
-            + np.sum(tri[:, 2] == tri[:, 0])
-        )
+        if len(directed) == 0:
+            return collapsed
+        n = int(tri.max()) + 1
+        key = np.sort(directed[:, 0] * n + directed[:, 1])
+        rev = np.sort(directed[:, 1] * n + directed[:, 0])
+        repeat = key[1:] == key[:-1]
+        # edges that occur more than once: runs of repeats, each counted once
+        duplicated = int(repeat[0]) + int(np.count_nonzero(repeat[1:] & ~repeat[:-1]))
+        distinct = key[np.concatenate([[True], ~repeat])]
+        found = rev[np.minimum(np.searchsorted(rev, distinct), len(rev) - 1)]
+        unmatched = int(np.count_nonzero(found != distinct))
         return duplicated + unmatched + collapsed
 
     # ---- conversion ---------------------------------------------------------------------
@@ -438,6 +442,21 @@ class Solid:
 
         verts, faces = self.arrays()
         return trimesh.Trimesh(vertices=verts, faces=faces, process=False)
+
+
+def float32_vertex_ids(verts: np.ndarray) -> np.ndarray:
+    """Per vertex, one id per distinct float32 position (as an STL reader merges them):
+    ``np.unique(verts.astype(np.float32), axis=0, return_inverse=True)``'s partition, in a
+    quarter of its time (one lexicographic sort of the coordinates' bit patterns)."""
+    v = np.asarray(verts, np.float64).astype(np.float32) + np.float32(0.0)  # -0.0 is 0.0
+    bits = v.view(np.uint32)
+    order = np.lexsort((bits[:, 2], bits[:, 1], bits[:, 0]))
+    ordered = bits[order]
+    new = np.ones(len(v), bool)
+    new[1:] = np.any(ordered[1:] != ordered[:-1], axis=1)
+    ids = np.empty(len(v), np.int64)
+    ids[order] = np.cumsum(new) - 1
+    return ids
 
 
 def _closed_solid(mesh: m3d.Mesh | m3d.Mesh64, what: str) -> Solid:

@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fabkit.errors import GeometryError
-from fabkit.solid import Solid, min_gap, rounded_box
+from fabkit.solid import Solid, float32_vertex_ids, min_gap, rounded_box
 
 
 def test_box_volume_and_bounds():
@@ -143,6 +143,49 @@ def test_edge_touching_union_is_caught_as_stl_defect():
     with pytest.raises(GeometryError, match="defective edges"):
         touching.check("pair")
     assert Solid.box((1, 1, 1)).stl_edge_defects() == 0
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(
+        st.tuples(*[st.sampled_from([-0.0, 0.0, 1.0, 1.0 + 2e-8, -3.5, 65.0, 65.000001])] * 3),
+        min_size=1,
+        max_size=40,
+    )
+)
+def test_float32_vertex_ids_partition_like_np_unique(points):
+    """The fast merge of vertices by float32 position groups exactly as np.unique does,
+    -0.0 with 0.0 and values one float32 apart kept apart."""
+    verts = np.array(points, float)
+    _, expected = np.unique(verts.astype(np.float32), axis=0, return_inverse=True)
+    ids = float32_vertex_ids(verts)
+    expected = expected.reshape(-1)
+    # the same partition: equal ids exactly where the reference ids are equal
+    assert ((ids[:, None] == ids[None]) == (expected[:, None] == expected[None])).all()
+    assert ids.max() + 1 == len(np.unique(expected))
+
+
+def _edge_defects_by_counting(solid: Solid) -> int:
+    """stl_edge_defects as first written: np.unique of the float32 vertices and the edges."""
+    verts, faces = solid.arrays()
+    _, ids = np.unique(verts.astype(np.float32), axis=0, return_inverse=True)
+    tri = ids.reshape(-1)[faces]
+    directed = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+    directed = directed[directed[:, 0] != directed[:, 1]]
+    n = int(ids.max()) + 1
+    uniq, counts = np.unique(directed[:, 0] * n + directed[:, 1], return_counts=True)
+    unmatched = np.sum(~np.isin(uniq, directed[:, 1] * n + directed[:, 0]))
+    collapsed = sum(np.sum(tri[:, a] == tri[:, b]) for a, b in ((0, 1), (1, 2), (2, 0)))
+    return int(np.sum(counts > 1) + unmatched + collapsed)
+
+
+def test_edge_defects_count_as_the_reference_does():
+    touching = Solid.box((1, 1, 1)) + Solid.box((1, 1, 1), center=(1, 1, 0))
+    three = touching + Solid.box((1, 1, 1), center=(0, 1, 1))
+    collapsing = _tetra_with_split_edge(2e-6).translate((60.0, 60.0, 60.0))
+    for solid in (touching, three, collapsing, Solid.box((1, 1, 1)), Solid.sphere(2.0)):
+        assert solid.stl_edge_defects() == _edge_defects_by_counting(solid)
+    assert touching.stl_edge_defects() > 0 and collapsing.stl_edge_defects() > 0
 
 
 def test_rod_with_end_fillet_matches_pappus():
