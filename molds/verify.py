@@ -103,12 +103,21 @@ REMEDIES = {
 
 class MoldCheckError(GeometryError):
     """A mold set failed verification; ``report`` holds every check. The hint is the remedy
-    of the first failing check that has one (:data:`REMEDIES`), else ``hint``."""
+    of the first failing check that has one (:data:`REMEDIES`), else ``hint``; with
+    ``overrides`` it is ``hint`` (the failures have a cause the remedies do not know, such as
+    files edited after they were written)."""
 
-    def __init__(self, message: str, report: VerificationReport, hint: str | None = None) -> None:
+    def __init__(
+        self,
+        message: str,
+        report: VerificationReport,
+        hint: str | None = None,
+        *,
+        overrides: bool = False,
+    ) -> None:
         names = [c.name.split(":")[-1] for c in report.failures]
         remedy = next((REMEDIES[n] for n in names if n in REMEDIES), hint)
-        super().__init__(message, hint=remedy)
+        super().__init__(message, hint=hint if overrides else remedy)
         self.report = report
 
 

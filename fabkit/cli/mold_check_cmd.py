@@ -29,11 +29,11 @@ def check(directory: str, as_json: bool) -> None:
         # a broken or edited file, not a broken design: say which, before any generic remedy
         from fabkit.molds.verify import MoldCheckError
 
-        error = MoldCheckError(
+        raise MoldCheckError(
             f"{directory}: {len(report.failures)} checks failed on files that are not as written "
             f"({', '.join(sorted(set(unreadable)))})",
             report,
+            "re-export the mold set (fabkit mold export, or fabkit build --force)",
+            overrides=True,
         )
-        error.hint = "re-export the mold set (fabkit mold export, or fabkit build --force)"
-        raise error
     report.raise_for_failures(directory, hint="add --json to list every check's value and limit")

@@ -11,6 +11,7 @@ import pytest
 from fabkit.actuators import get_morphology
 from fabkit.molds.export import make_mold_set
 from fabkit.molds.verify import (
+    REMEDIES,
     MoldCheckError,
     check_bed,
     check_closed,
@@ -112,6 +113,14 @@ def test_points_inside_matches_a_box():
     box = Solid.box((2, 2, 2))
     pts = np.array([[0, 0, 0], [0.9, 0.9, 0.9], [1.1, 0, 0], [0, 0, -3]])
     assert points_inside(box, pts).tolist() == [True, True, False, False]
+
+
+def test_a_check_error_hints_the_remedy_unless_told_the_cause(ms):
+    small = dataclasses.replace(ms, features=ms.features.replace(bed_x=100.0, bed_y=80.0))
+    report = verify(small)
+    assert [c.name for c in report.failures] == ["bed-fit"]
+    assert MoldCheckError("m", report, "other").hint == REMEDIES["bed-fit"]
+    assert MoldCheckError("m", report, "other", overrides=True).hint == "other"
 
 
 def test_points_inside_any_is_inside_the_union():
