@@ -36,8 +36,11 @@ class Layer:
 LIGHT = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
 AMBIENT = 0.45
 #: Samples per pixel along each axis (antialiasing: the image is rendered this much larger and
-#: averaged down).
-SUPERSAMPLE = 2
+#: averaged down). 1: at the previews' 110 dpi the edges' steps hardly show, and 2 doubles
+#: the time.
+SUPERSAMPLE = 1
+#: The share of a panel's height kept below the drawing for the scale bar and the axes.
+LEGEND_ROWS = 0.16
 #: Candidate pixels tested at once (memory: ~60 bytes each).
 _CHUNK = 2_000_000
 
@@ -166,12 +169,13 @@ def _panel_image(layers: Sequence[Layer], basis, pixels: tuple[int, int]):
     every = np.concatenate([m[0].reshape(-1, 3) for m in meshes])
     lo, hi = every[:, :2].min(axis=0), every[:, :2].max(axis=0)
     rows, cols = pixels
-    margin = 0.06
+    margin = 0.04
+    drawn = rows * (1 - LEGEND_ROWS)  # the strip below holds the scale bar and the axes
     scale = min(
         cols * (1 - 2 * margin) / max(hi[0] - lo[0], 1e-9),
-        rows * (1 - 2 * margin) / max(hi[1] - lo[1], 1e-9),
+        drawn * (1 - 2 * margin) / max(hi[1] - lo[1], 1e-9),
     )
-    offset = np.array([cols, rows]) / 2 - scale * (lo + hi) / 2
+    offset = np.array([cols, drawn]) / 2 - scale * (lo + hi) / 2
     fine = (rows * SUPERSAMPLE, cols * SUPERSAMPLE)
     rasters, colors, alphas = [], [], []
     for tris, shade, layer in meshes:
@@ -223,7 +227,7 @@ def render_png(
         ax.imshow(image, interpolation="none")
         rows, cols = pixels
         bar = _scale_bar_mm(cols / scale)
-        x0, y0 = 0.05 * cols, 0.95 * rows
+        x0, y0 = 0.05 * cols, 0.93 * rows
         ax.plot([x0, x0 + bar * scale], [y0, y0], color="0.2", lw=2, solid_capstyle="butt")
         ax.text(
             x0 + bar * scale / 2,
@@ -234,17 +238,17 @@ def render_png(
             fontsize=7,
             color="0.2",
         )
-        centre = np.array([0.9 * cols, 0.82 * rows])
+        centre = np.array([0.88 * cols, 0.93 * rows])
         for axis, name in enumerate("xyz"):
             e = np.eye(3)[axis]
-            tip = centre + 0.1 * rows * np.array([e @ basis[0], -(e @ basis[1])])
+            tip = centre + 0.09 * rows * np.array([e @ basis[0], -(e @ basis[1])])
             arrow = {"arrowstyle": "-|>", "color": "0.3", "lw": 1, "shrinkA": 0, "shrinkB": 0}
             ax.annotate("", tip, centre, arrowprops=arrow)
             label = tip + 0.05 * rows * (tip - centre) / max(np.linalg.norm(tip - centre), 1e-9)
             ax.text(*label, name, fontsize=7, ha="center", va="center", color="0.3")
         ax.set_xlim(0, cols)
         ax.set_ylim(rows, 0)
-    fig.tight_layout()
+    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.01, top=0.92, wspace=0.03)
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", metadata={"Software": None})
     plt.close(fig)
