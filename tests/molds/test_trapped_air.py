@@ -116,7 +116,7 @@ def test_a_dome_holds_its_volume_wherever_it_lies(size, shift):
 
 
 @settings(max_examples=12, deadline=None)
-@given(radius=st.floats(1.5, 6.0), wall=st.floats(0.15, 1.5))
+@given(radius=st.floats(1.5, 6.0), wall=st.floats(0.15, 1.4))  # a bore of 0.1 mm at least
 def test_a_thin_horizontal_ring_traps_nothing(radius, wall):
     """Wax around a rod lying along x (the fuzzed fish tail's 0.61 mm plug rings): the air
     leaves up both sides. Walls under a voxel break into cells touching only at corners (air
