@@ -264,7 +264,9 @@ def _silhouette(
     straight, square-topped walls. (Separate pleat blocks rounded at all four corners and sunk
     into a web box by their radius had their lower arcs' ends ~3e-9 mm off the web's top face:
     228 defective edges for off-round web thicknesses, found by a fuzz run.) An end wall and its
-    abutting pleat meet at one vertex, the bottom of the notch between their rounded edges.
+    abutting pleat share a square top edge: rounding both would leave a V notch between them
+    whose mold is a knife ridge, under a nozzle's width for its top ~1 mm (0.5 mm wide, 44 mm
+    long in the default outer mold), which a printer cannot make.
     """
     h_web, h_top, r = p.web_thickness, p.side_height, p.pleat_radius
     n = max(2, round(segments / 4))  # points per corner, as Solid.rounded_rect_profile
@@ -284,15 +286,16 @@ def _silhouette(
 
     # counter-clockwise in (x, z): along the bottom, up the back wall's overhang, then leftwards
     # over the top: back wall, pleats and gaps, front wall
-    x_back = pleats[-1][1]  # = length - end_wall, the value the last pleat ends at
     pts = [(-END_OVERHANG_MM, 0.0), (p.length + END_OVERHANG_MM, 0.0)]
-    pts += [(p.length + END_OVERHANG_MM, h_top), *corner(x_back, 1.0)]
-    for i in range(len(pleats) - 1, -1, -1):
+    pts += [(p.length + END_OVERHANG_MM, h_top)]
+    last = len(pleats) - 1
+    for i in range(last, -1, -1):
         x0, x1 = pleats[i]
-        pts += corner(x1, -1.0) + corner(x0, 1.0)
+        # the edges the end walls abut stay square (no notch): the top runs straight on
+        pts += (corner(x1, -1.0) if i < last else []) + (corner(x0, 1.0) if i > 0 else [])
         if i > 0:  # down into the gap before this pleat and up out of it
             pts += [(x0, h_web), (pleats[i - 1][1], h_web)]
-    pts += [*corner(p.end_wall, -1.0), (-END_OVERHANG_MM, h_top)]
+    pts += [(-END_OVERHANG_MM, h_top)]
     outline = np.array(pts)
     keep = np.ones(len(outline), bool)
     # drop repeats: r = 0 (flat tops), a stadium's top, pleat tops level with the web
