@@ -207,7 +207,10 @@ class _Reader:
         size = 4 * n
         if self.remaining() < size:
             raise MalformedPacketError(f"natnet packet truncated at byte {self.pos}")
-        out = np.frombuffer(self.data, dtype="<f4", count=n, offset=self.pos).astype(float)
+        raw = np.frombuffer(self.data, dtype="<f4", count=n, offset=self.pos)
+        # a signalling NaN (a corrupt packet) stays NaN: mocap_frames treats it as not seen
+        with np.errstate(invalid="ignore"):
+            out = raw.astype(float)
         self.pos += size
         return out
 
