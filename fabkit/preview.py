@@ -41,8 +41,9 @@ AMBIENT = 0.45
 SUPERSAMPLE = 1
 #: The share of a panel's height kept below the drawing for the scale bar and the axes.
 LEGEND_ROWS = 0.16
-#: Candidate pixels tested at once (memory: ~60 bytes each).
-_CHUNK = 2_000_000
+#: Pixels (at most: scan lines times the bounding box's width) rasterized at once (memory:
+#: ~100 bytes each).
+_CHUNK = 1_000_000
 
 
 def view_basis(elev: float, azim: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -84,8 +85,11 @@ def rasterize_layer(triangles: np.ndarray, shade: np.ndarray, size: tuple[int, i
     last = np.minimum(np.floor(t[:, :, 1].max(axis=1) - 0.5), rows - 1).astype(np.int64)
     lines = np.maximum(last - first + 1, 0)
     keep = np.nonzero((lines > 0) & (np.abs(normal[:, 2]) > 1e-12))[0]
-    # chunks of whole triangles, each under _CHUNK scan-line spans
-    cuts = np.searchsorted(np.cumsum(lines[keep]), np.arange(_CHUNK, lines[keep].sum(), _CHUNK))
+    # chunks of whole triangles, each of about _CHUNK pixels at most (a triangle larger than
+    # that is a chunk of its own)
+    width = np.ptp(np.clip(t[keep, :, 0], 0, cols), axis=1) + 2
+    cost = np.cumsum(lines[keep] * width)
+    cuts = np.searchsorted(cost, np.arange(_CHUNK, cost[-1], _CHUNK)) if keep.size else []
     for part in np.split(keep, np.unique(cuts)):
         if part.size == 0:
             continue

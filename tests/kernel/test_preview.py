@@ -125,3 +125,19 @@ def test_render_png_draws_panels_and_an_empty_one():
     blue = (pixels[..., 2] > pixels[..., 0] + 0.1).any(axis=0)
     assert blue[: pixels.shape[1] // 2].any() and not blue[pixels.shape[1] // 2 :].any()
     assert SUPERSAMPLE >= 1
+
+
+def test_chunks_draw_what_one_pass_draws(monkeypatch):
+    import fabkit.preview as preview
+
+    rng = np.random.default_rng(1)
+    tris = rng.uniform(0, 40, (300, 3, 3))
+    shade = rng.uniform(0, 1, 300)
+    whole = rasterize_layer(tris, shade, (40, 40))
+    monkeypatch.setattr(preview, "_CHUNK", 50)
+    chunked = rasterize_layer(tris, shade, (40, 40))
+    assert whole.covered.sum() > 1000
+    np.testing.assert_array_equal(chunked.depth, whole.depth)
+    np.testing.assert_array_equal(chunked.covered, whole.covered)
+    same = whole.covered & (chunked.shade == whole.shade)
+    assert same.sum() >= 0.999 * whole.covered.sum()  # ties between equal depths may differ
