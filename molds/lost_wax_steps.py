@@ -34,6 +34,11 @@ BOSS_MM = 1.0
 RIM_MM = 3.0
 #: A rod lies level in the core mold when its ends differ in height by at most this (mm).
 LEVEL_ROD_TOL_MM = 1e-3
+#: A rubber core-mold top half thinner than this (mm) gets a handling caution in the steps
+#: (peel it, do not lift it by an edge). Our choice, a handling rule and not a data-sheet
+#: value: the default pleated, finger and fish-tail top halves are 10.8-17 mm thick, the
+#: cylindrical segment's 1.4 mm.
+THIN_HALF_MM = 3.0
 
 
 def _core_mold_stage(chambers, rod_solids, f: MoldFeatures):
@@ -305,7 +310,14 @@ def _steps(
             "model, and push the bottom half out of the frame (a PLA frame would soften at "
             f"the wax's temperature). Lay the carbon-fibre support rod(s) ({rod_txt}) into the "
             "bottom half's grooves and close the top half on them: the rods' ends, in blind "
-            "grooves of both halves, register them.",
+            "grooves of both halves, register them."
+            + (
+                f" The top half is only {_level(top_pour)} mm thick: peel it off the core "
+                "model from one end, never lift it by an edge, and lay it back flat, from the "
+                "same end."
+                if top_pour.solid.extents[2] < THIN_HALF_MM
+                else ""
+            ),
             "3.3 step 3",
         ),
         (

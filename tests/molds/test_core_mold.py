@@ -165,6 +165,18 @@ def test_the_steps_pour_each_half_and_take_the_frame_off_for_the_wax(sets):
     assert "out of the frame" in text and "blind grooves" in text
 
 
+@pytest.mark.parametrize("name", DESIGNS)
+def test_only_a_thin_top_half_gets_the_peeling_caution(sets, name):
+    ms = sets[name]
+    top = next(p for p in ms.pours if p.name == "core-mold-rubber-top")
+    thin = top.solid.extents[2] < steps.THIN_HALF_MM
+    assert thin == (name == "cylindrical")  # 1.4 mm over its round cores
+    text = " ".join(s.text for s in ms.steps)
+    assert ("peel it off the core model" in text) == thin
+    if thin:
+        assert f"only {top.solid.extents[2]:.1f} mm thick" in text
+
+
 def test_rods_at_two_heights_are_refused():
     rods = [
         Solid.cylinder(1.0, 50.0, axis="x", base=(0, 0, 5.0)),
