@@ -10,7 +10,8 @@ from fabkit.cli.output import emit_json, emit_table
 
 @click.group()
 def actuator() -> None:
-    """Parametric actuators (ribbed, cylindrical, pleated)."""
+    """Parametric actuators: the ribbed, cylindrical and pleated segments, SoFi's tail, the
+    finger and the hand (`fabkit actuator list`)."""
 
 
 @actuator.command("list")
