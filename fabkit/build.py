@@ -63,6 +63,7 @@ STAGES = (
     "check and mesh",
     "molds",
     "verify",
+    "printability",
     "mold files",
     "build sheet",
     "mold previews",
@@ -171,6 +172,12 @@ def build_design(
             for w in ms.report.warnings:
                 result.warnings.append(Warning_(f"mold-{w['code']}", w["message"]))
 
+        def printability() -> None:
+            from fabkit.molds.printability import printability_warnings
+
+            for w in printability_warnings(state["molds"]):
+                result.warnings.append(Warning_(f"mold-{w['code']}", w["message"]))
+
         def mold_files() -> None:
             mfiles, manifest = mold_export.package_files(state["molds"])
             files.update({f"molds/{k}": v for k, v in mfiles.items()})
@@ -189,6 +196,7 @@ def build_design(
 
         run("molds", molds)
         run("verify", verify)
+        run("printability", printability)
         run("mold files", mold_files)
         run("build sheet", sheet)
         run("mold previews", previews)

@@ -23,6 +23,9 @@ MOLD_ROLES = ("mold", "core", "core-mold", "insert", "film", "support")
 
 #: The stage of the assembly in which the actuator itself is poured.
 CAST_STAGE = "cast"
+#: The material of every printed part (molds, trays, core models, supports): PLA; the thesis
+#: prints on a Fortus 400mc (footnotes 1 and 6).
+PRINT_MATERIAL = "pla"
 
 #: Named print orientations: rotation applied to the assembled solid before it is laid on the
 #: bed (the part is then moved so its bounding box starts at the bed origin).

@@ -62,6 +62,14 @@ class MoldFeatures(Params):
     bed_x: float = param(250.0, "mm", lo=10.0, hi=2000.0, doc="printer bed x")
     bed_y: float = param(210.0, "mm", lo=10.0, hi=2000.0, doc="printer bed y")
     bed_z: float = param(210.0, "mm", lo=10.0, hi=2000.0, doc="printer build height")
+    min_print_width: float = param(
+        0.8,
+        "mm",
+        lo=0.0,
+        hi=5.0,
+        doc="narrowest wall the printer makes (two perimeters of a 0.4 mm nozzle); narrower "
+        "ridges of printed parts are reported (0: not looked for)",
+    )
 
     @property
     def bed(self) -> tuple[float, float, float]:

@@ -34,15 +34,12 @@ from fabkit.solid import DEFAULT_SEGMENTS, Solid
 from fabkit.units import mm3_to_ml
 
 from . import check_morphology
-from .base import CAST_STAGE, MoldPart, MoldSet, OpenFace, Pour, Step
+from .base import CAST_STAGE, PRINT_MATERIAL, MoldPart, MoldSet, OpenFace, Pour, Step
 from .features import MoldFeatures, split_at
 
 log = logging.getLogger(__name__)
 
 PROCESS = "lamination"
-
-#: Printed parts are PLA (the thesis prints on a Fortus 400mc, footnote 1).
-PRINT_MATERIAL = "pla"
 
 #: Stage of the feet, attached to the supports after lamination (Fig. 3-8 e).
 FEET_STAGE = "feet"

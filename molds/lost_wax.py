@@ -37,7 +37,7 @@ from fabkit.actuators.base import Actuator, Bore, Chamber
 from fabkit.errors import ValidationError
 from fabkit.solid import DEFAULT_SEGMENTS, Solid
 
-from .base import CAST_STAGE, MoldPart, MoldSet, OpenFace, Pour, box_corners
+from .base import CAST_STAGE, PRINT_MATERIAL, MoldPart, MoldSet, OpenFace, Pour, box_corners
 from .core_layout import core_mold_layout, pour_openings
 from .features import (
     MoldFeatures,
@@ -49,7 +49,6 @@ from .features import (
 )
 from .lost_wax_steps import (
     CORE_STAGE,
-    PRINT_MATERIAL,
     ROD,
     WAX,
     _core_mold_stage,

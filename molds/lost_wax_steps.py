@@ -14,15 +14,14 @@ from fabkit.materials import get_material
 from fabkit.solid import Solid
 from fabkit.units import mm3_to_ml
 
-from .base import MoldPart, Pour, Step
+from .base import PRINT_MATERIAL, MoldPart, Pour, Step
 from .features import MoldFeatures
 from .openings import OPENING_PROBE_MM
 
 #: Stage name of the core-making assembly (steps A-B).
 CORE_STAGE = "core-mold"
 
-#: Printed mold material and the materials named by the thesis (footnotes 14-16).
-PRINT_MATERIAL = "pla"
+#: The materials named by the thesis (footnotes 14-16).
 CORE_MOLD_MATERIAL = "mold-star-30"
 WAX = "beeswax"
 ROD = "carbon-fiber-rod"

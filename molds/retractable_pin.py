@@ -31,7 +31,7 @@ from fabkit.solid import DEFAULT_SEGMENTS, Solid
 from fabkit.units import mm3_to_ml
 
 from . import check_morphology
-from .base import CAST_STAGE, MoldPart, MoldSet, Pour, Step
+from .base import CAST_STAGE, PRINT_MATERIAL, MoldPart, MoldSet, Pour, Step
 from .features import (
     EMBED_MM,
     MoldFeatures,
@@ -46,9 +46,6 @@ from .trays import top_face
 log = logging.getLogger(__name__)
 
 PROCESS = "retractable-pin"
-
-#: Printed parts are PLA (the thesis prints on a Fortus 400mc, footnote 6).
-PRINT_MATERIAL = "pla"
 
 #: The pins are "metal rods" (Fig. 3-10, pink); we specify ground steel rod.
 PIN_MATERIAL = "steel"

@@ -1,63 +1,28 @@
-"""The printed parts of the default mold sets have no knife ridges: no region narrower than
-two perimeters of a 0.4 mm nozzle stands up through several layers (a slicer drops it or
-prints it as one line, and the cast comes out other than designed)."""
+"""Printability (molds.printability): the default mold sets' printed parts have no ridges
+narrower than two perimeters of a 0.4 mm nozzle; a ridge, a narrow fin and a pleated design
+with gaps under that width are found; a rod on the bed is not."""
 
 from __future__ import annotations
 
-import manifold3d as m3d
-import numpy as np
+import json
+
 import pytest
+from click.testing import CliRunner
 
 from fabkit.actuators import get_morphology
+from fabkit.cli.main import cli
 from fabkit.molds import REGISTRY, processes_for
-from fabkit.molds.lost_wax_steps import PRINT_MATERIAL
+from fabkit.molds.base import PRINT_MATERIAL
+from fabkit.molds.printability import (
+    LAYER_MM,
+    RIDGE_LAYERS,
+    narrow_layers,
+    narrow_ridges,
+    printability_warnings,
+)
 from fabkit.solid import Solid
 
-#: Two perimeters of a 0.4 mm nozzle.
-MIN_WIDTH_MM = 0.8
-#: Slices this far apart, as a coarse printer's layers.
-LAYER_MM = 0.25
-#: A narrow region is a ridge when it stands through this many consecutive layers (0.75 mm)
-#: and is at least this long: a horizontal rod's first and last layers are narrow strips, one
-#: layer each, and print as lines; the rounding an opening takes off a corner is ~0.2 r^2.
-RIDGE_LAYERS = 3
-RIDGE_AREA_MM2 = MIN_WIDTH_MM / 2 * 1.0
-
-
-def narrow_layers(solid: Solid, width: float = MIN_WIDTH_MM) -> list[tuple[float, float]]:
-    """``(z, area)`` of each layer whose section has regions narrower than ``width``: what
-    an opening (inset then outset by width / 2) of the section takes away, in pieces of
-    :data:`RIDGE_AREA_MM2` or more."""
-    r = width / 2
-    lo, hi = solid.bounds
-    out = []
-    for z in np.arange(lo[2] + LAYER_MM / 2, hi[2], LAYER_MM):
-        section = solid.manifold.slice(float(z))
-        opened = section.offset(-r, m3d.JoinType.Round).offset(r, m3d.JoinType.Round)
-        pieces = [q.area() for q in (section - opened).decompose()]
-        area = sum(a for a in pieces if a >= RIDGE_AREA_MM2)
-        if area > 0:
-            out.append((float(z), area))
-    return out
-
-
-def ridges(solid: Solid) -> list[tuple[float, float]]:
-    """The ``(lowest z, highest z)`` of each run of RIDGE_LAYERS or more narrow layers."""
-    zs = [z for z, _ in narrow_layers(solid)]
-    runs, start = [], 0
-    for i in range(1, len(zs) + 1):
-        if i == len(zs) or zs[i] - zs[i - 1] > 1.5 * LAYER_MM:
-            if i - start >= RIDGE_LAYERS:
-                runs.append((zs[start], zs[i - 1]))
-            start = i
-    return runs
-
-
-def _printed(morphology, process):
-    m = get_morphology(morphology)
-    ms = REGISTRY[process].make(m.build(m.params_class()))
-    return [p for p in ms.parts if p.material == PRINT_MATERIAL]
-
+WIDTH = 0.8
 
 CASES = [
     (m, p)
@@ -68,19 +33,55 @@ CASES = [
 
 
 @pytest.mark.parametrize(("morphology", "process"), CASES)
-def test_printed_parts_have_no_knife_ridges(morphology, process):
-    found = {p.name: ridges(p.solid) for p in _printed(morphology, process)}
-    assert not any(found.values()), {k: v for k, v in found.items() if v}
+def test_default_sets_have_no_narrow_ridges(morphology, process):
+    """The pleated and finger outer molds had one at each end (0.5 mm wide, 44 mm long), the
+    V notch between an end wall and its pleat; the end walls now abut square."""
+    m = get_morphology(morphology)
+    ms = REGISTRY[process].make(m.build(m.params_class()))
+    printed = [p for p in ms.parts if p.material == PRINT_MATERIAL]
+    assert printed
+    assert printability_warnings(ms) == []
 
 
-def test_a_ridge_is_found_and_a_rod_on_the_bed_is_not():
-    """A 0.5 mm fin 2 mm tall on a plate is a ridge; a 1.6 mm wide one is not; a rod lying on
-    the bed (a 1.2 mm one: narrow only in its first and last layers) is not."""
+def test_a_ridge_is_found_and_a_wide_one_and_a_rod_on_the_bed_are_not():
     plate = Solid.box_between((0, 0, 0), (20, 20, 2))
-    thin = plate + Solid.box_between((5, 2, 2), (5.5, 18, 4))
+    thin = plate + Solid.box_between((5, 2, 2), (5.5, 18, 4))  # a 0.5 mm fin, 2 mm tall
     thick = plate + Solid.box_between((5, 2, 2), (6.6, 18, 4))
     rod = Solid.cylinder(0.6, 30.0, axis="x", base=(0, 0, 0.6), segments=48)
-    (run,) = ridges(thin)
-    assert 2.0 < run[0] < run[1] < 4.0
-    assert ridges(thick) == [] and ridges(rod) == []
-    assert len(narrow_layers(rod)) == 2  # where it meets the bed, and at its top
+    (ridge,) = narrow_ridges(thin, WIDTH)
+    assert 2.0 < ridge.z_mm[0] < ridge.z_mm[1] < 4.0
+    assert ridge.z_mm[1] - ridge.z_mm[0] >= (RIDGE_LAYERS - 1) * LAYER_MM
+    assert ridge.area_mm2 == pytest.approx(0.5 * 16, rel=1e-6)  # the whole fin's section
+    x0, y0, x1, y1 = ridge.box_mm
+    assert (x0, x1) == pytest.approx((5.0, 5.5)) and (y0, y1) == pytest.approx((2.0, 18.0))
+    assert narrow_ridges(thick, WIDTH) == []
+    assert narrow_ridges(rod, WIDTH) == []
+    assert len(narrow_layers(rod, WIDTH)) == 2  # where it meets the bed, and at its top
+    assert narrow_ridges(thin, 0.4) == []  # a printer that makes 0.4 mm walls makes it
+
+
+def test_a_right_angled_corner_is_not_narrow():
+    """Mitred offsets: the opening of an L-shaped section gives back its corners."""
+    ell = Solid.box_between((0, 0, 0), (10, 2, 3)) + Solid.box_between((0, 0, 0), (2, 10, 3))
+    assert narrow_layers(ell, WIDTH) == []
+
+
+def test_pleated_gaps_under_the_width_leave_narrow_fins_in_the_outer_mold():
+    m = get_morphology("pleated")
+    design = m.build(m.params_class(gap=0.5))
+    ms = REGISTRY["lost-wax"].make(design)
+    (warning,) = [w for w in printability_warnings(ms) if w["part"] == "outer-mold-bottom"]
+    assert warning["code"] == "narrow" and warning["width_mm"] == WIDTH
+    assert len(warning["ridges"]) >= 1 and "narrower than 0.8 mm" in warning["message"]
+    assert printability_warnings(ms, width=0.4) == []  # 0.5 mm fins suit a finer printer
+    assert printability_warnings(ms, width=0.0) == []
+
+
+def test_build_reports_narrow_ridges_as_warnings(tmp_path):
+    spec = tmp_path / "narrow.toml"
+    spec.write_text('[design]\nname = "narrow"\nmorphology = "pleated"\n\n[params]\ngap = 0.5\n')
+    out = tmp_path / "out"
+    result = CliRunner().invoke(cli, ["build", str(spec), "--out", str(out), "--json"])
+    assert result.exit_code == 0, result.output
+    codes = [w["code"] for w in json.loads(result.output)["warnings"]]
+    assert "mold-narrow" in codes
