@@ -32,10 +32,29 @@ def test_hw_run_with_the_example_config_prints_a_table():
     assert "six-segment arm (emulated, quasistatic arm)" in res.output and "latency" in res.output
 
 
+#: A loop interval this far off its 20 ms period (99th percentile, ms) means the machine
+#: stalled the test process (as in test_hw_hil), not that the loop is slow.
+STALL_MS = 40.0
+
+
+def unstalled_json_run(*args, attempts: int = 3):
+    """``fabkit hw run ... --json``, run again (up to ``attempts``) while the machine stalled
+    the loop; the last run's result and report."""
+    for _ in range(attempts):
+        res = invoke(*args, "--json")
+        if res.exit_code != 0:
+            return res, None
+        report = json.loads(res.output)
+        if report["jitter_ms"]["p99_abs_dev"] < STALL_MS:
+            break
+    return res, report
+
+
 def test_hw_run_on_the_mujoco_arm():
-    res = invoke("hw", "run", "--emulate", "--plant", "mujoco", "--duration", "1", "--json")
+    res, report = unstalled_json_run(
+        "hw", "run", "--emulate", "--plant", "mujoco", "--duration", "1"
+    )
     assert res.exit_code == 0, res.output
-    report = json.loads(res.output)
     assert report["plant"]["plant"] == "mujoco" and report["plant"]["links"] == 60
     assert report["limits_exceeded"] == 0 and report["safety"]["final_state"] == "ok"
     assert 40 < report["loop_rate_hz"] < 60

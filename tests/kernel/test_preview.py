@@ -54,7 +54,9 @@ def test_a_square_covers_exactly_its_pixels_at_the_plane_depth(x0, y0, w, h, gx,
     expected[y0 : y0 + h, x0 : x0 + w] = True
     assert (raster.covered == expected).all()
     j, i = np.nonzero(expected)
-    np.testing.assert_allclose(raster.depth[expected], 1.0 + gx * (i + 0.5) + gy * (j + 0.5))
+    np.testing.assert_allclose(
+        raster.depth[expected], 1.0 + gx * (i + 0.5) + gy * (j + 0.5), rtol=1e-12, atol=1e-9
+    )
     assert (raster.shade[expected] == 0.5).all()
 
 
