@@ -4,8 +4,8 @@ Each panel is rendered by a small z-buffer rasterizer in numpy (orthographic vie
 shading by a fixed light, back faces culled): every layer keeps its front-most surface, and
 the layers are blended over each other far to near by their opacity, so a see-through mold
 shows the cast inside it. matplotlib only lays out the panels, their titles, a scale bar and
-the axes' directions. Drawing the triangles as matplotlib 3D polygons instead took ~2.5 s a
-panel for a mold set's ~100k triangles.
+the axes' directions. Drawn as matplotlib 3D polygons instead, a two-panel mold-set figure
+takes 1.0-2.0 s against 0.34-0.51 s (``benchmarks/bench_preview.py``).
 """
 
 from __future__ import annotations
