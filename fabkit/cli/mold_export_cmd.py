@@ -36,8 +36,9 @@ def export(morph, spec_path, assignments, process, out_dir, force, as_json) -> N
     from fabkit.actuators import get_morphology
     from fabkit.build import resolve_process
     from fabkit.errors import ValidationError
-    from fabkit.molds.export import export_design
+    from fabkit.molds.export import export_mold_set, make_mold_set
     from fabkit.molds.features import MoldFeatures
+    from fabkit.molds.printability import printability_warnings
     from fabkit.spec import parse_assignment
 
     feature_sets = [a for a in assignments if a.startswith(FEATURE_PREFIX)]
@@ -57,11 +58,16 @@ def export(morph, spec_path, assignments, process, out_dir, force, as_json) -> N
                 "around, so no mold set (name one with --process to try anyway)",
                 parameter="--process",
             )
-    manifest = export_design(actuator, process, out_dir, features=features, force=force)
+    ms = make_mold_set(actuator, process, features)
+    manifest = export_mold_set(ms, out_dir, force=force)
+    # the printability report, as `fabkit build` gives it (not written: not a check)
+    narrow = printability_warnings(ms)
     if as_json:
-        emit_json(manifest)
+        emit_json({**manifest, "printability": narrow})
         return
     click.echo(
         f"wrote {len(manifest['parts'])} parts of the {design.morphology} {process} mold set "
         f"to {out_dir}/; all {len(manifest['checks'])} checks passed"
     )
+    for w in [*manifest["warnings"], *narrow]:  # as `fabkit build` words them
+        click.echo(f"  warning [mold-{w['code']}]: {w['message']}")

@@ -36,7 +36,9 @@ def test_export_manifest(exported):
     assert set(manifest["checks"]) == set(CHECK_NAMES)
     assert all(c["passed"] for c in manifest["checks"].values())
     on_disk = json.loads((out / "manifest.json").read_text())
-    assert on_disk == manifest
+    # the output is the manifest and the printability report (a report, not written)
+    shown = dict(manifest)
+    assert shown.pop("printability") == [] and on_disk == shown
     for part in manifest["parts"]:
         assert len(part["placement"]) == 4 and len(part["placement"][0]) == 4
         mesh = load_mesh(out / part["file"], merge=True)
@@ -71,6 +73,17 @@ def test_check_fails_on_a_tampered_manifest(exported, tmp_path):
     result = CliRunner().invoke(cli, ["mold", "check", str(broken)])
     assert result.exit_code == 2
     assert "no-intrusion failed: outer-mold-bottom" in result.output
+
+
+def test_export_text_lists_the_warnings(tmp_path):
+    out = tmp_path / "cyl"
+    args = ["mold", "export", "cylindrical", "--process", "retractable-pin", "--out", str(out)]
+    result = CliRunner().invoke(cli, args)
+    assert result.exit_code == 0, result.output
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["warnings"]  # the draft report on the halves' vertical walls
+    for w in manifest["warnings"]:
+        assert f"warning [mold-{w['code']}]: {w['message']}" in result.output
 
 
 def test_export_refuses_existing_and_wrong_process(exported):

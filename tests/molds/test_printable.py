@@ -85,3 +85,15 @@ def test_build_reports_narrow_ridges_as_warnings(tmp_path):
     assert result.exit_code == 0, result.output
     codes = [w["code"] for w in json.loads(result.output)["warnings"]]
     assert "mold-narrow" in codes
+
+
+def test_mold_export_reports_them_too(tmp_path):
+    out = tmp_path / "molds"
+    args = ["mold", "export", "pleated", "--set", "gap=0.5", "--out", str(out)]
+    result = CliRunner().invoke(cli, [*args, "--json"])
+    assert result.exit_code == 0, result.output
+    (narrow,) = json.loads(result.output)["printability"]
+    assert narrow["part"] == "outer-mold-bottom"
+    assert "printability" not in json.loads((out / "manifest.json").read_text())
+    text = CliRunner().invoke(cli, [*args[:-1], str(tmp_path / "again")])
+    assert text.exit_code == 0 and "warning [mold-narrow]: outer-mold-bottom" in text.output
