@@ -177,18 +177,6 @@ def export_mold_set(ms: MoldSet, out_dir: str | Path, *, force: bool = False) ->
     return manifest
 
 
-def export_design(
-    actuator,
-    process: str,
-    out_dir: str | Path,
-    *,
-    features: MoldFeatures | None = None,
-    force: bool = False,
-) -> dict[str, Any]:
-    """Make, verify and write the mold set of ``actuator`` (what ``fabkit mold export`` runs)."""
-    return export_mold_set(make_mold_set(actuator, process, features), out_dir, force=force)
-
-
 def _solid_from_file(path: Path) -> tuple[Solid, str | None]:
     mesh = load_mesh(path, merge=True)
     try:

@@ -22,6 +22,7 @@ import numpy as np
 from fabkit.solid import Solid
 
 from .base import PRINT_MATERIAL, MoldSet
+from .features import MoldFeatures
 
 __all__ = [
     "LAYER_MM",
@@ -90,7 +91,9 @@ def narrow_ridges(solid: Solid, width: float) -> list[NarrowRidge]:
 def printability_warnings(ms: MoldSet, width: float | None = None) -> list[dict[str, Any]]:
     """One ``narrow`` warning per printed part with ridges narrower than ``width`` (default:
     the set's ``features.min_print_width``; 0 looks at nothing)."""
-    w = float(getattr(ms.features, "min_print_width", 0.8) if width is None else width)
+    if width is None:  # a set read back from files has no MoldFeatures: the default then
+        width = getattr(ms.features, "min_print_width", MoldFeatures().min_print_width)
+    w = float(width)
     if w <= 0:
         return []
     out = []
