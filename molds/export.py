@@ -281,7 +281,12 @@ def _mold_set_from_manifest(
 def load_and_check(directory: str | Path) -> VerificationReport:
     """Re-read a written mold set and re-run every check on the files (those of the later
     pours' own molds too, as :func:`verify_pours`)."""
-    ms, warnings = load_mold_set(directory)
+    return check_mold_set(*load_mold_set(directory))
+
+
+def check_mold_set(ms: MoldSet, warnings: list[dict[str, Any]] | tuple = ()) -> VerificationReport:
+    """Every check on a mold set read back by :func:`load_mold_set`, its file ``warnings``
+    first among the report's."""
     proc = REGISTRY.get(ms.process)
     # every pour as `make_mold_set` checked it, later pours in molds of their own included
     report = verify(ms) if proc is None or not ms.pours else verify_pours(ms, proc)

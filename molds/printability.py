@@ -48,16 +48,19 @@ SIMPLIFY_MM = 0.02
 @dataclass(frozen=True)
 class NarrowRidge:
     """Narrow layers ``z_mm`` (lowest, highest) of a part as printed, the largest narrow
-    piece's area and where it lies (its section's box, print frame, mm)."""
+    piece's area, the box (print frame, mm) around every narrow piece of the run's layers, and
+    the most narrow pieces one layer has (a row of fins is one ridge of many pieces)."""
 
     z_mm: tuple[float, float]
     area_mm2: float
     box_mm: tuple[float, float, float, float]
+    pieces: int = 1
 
 
-def narrow_layers(solid: Solid, width: float) -> list[tuple[float, float, tuple]]:
-    """``(z, largest narrow area, its box (x0, y0, x1, y1))`` of each layer of ``solid`` whose
-    section has pieces narrower than ``width`` of :data:`MIN_AREA_MM2` or more."""
+def narrow_layers(solid: Solid, width: float) -> list[tuple[float, float, tuple, int]]:
+    """``(z, largest narrow area, box (x0, y0, x1, y1) of the narrow pieces, their count)`` of
+    each layer of ``solid`` whose section has pieces narrower than ``width`` of
+    :data:`MIN_AREA_MM2` or more (only those pieces count)."""
     r = width / 2
     lo, hi = solid.bounds
     out = []
@@ -67,10 +70,13 @@ def narrow_layers(solid: Solid, width: float) -> list[tuple[float, float, tuple]
         left_out = section - opened
         if left_out.area() < MIN_AREA_MM2:
             continue
-        pieces = [(q.area(), q) for q in left_out.decompose()]
-        area, piece = max(pieces, key=lambda a: a[0])
-        if area >= MIN_AREA_MM2:
-            out.append((float(z), float(area), tuple(float(v) for v in piece.bounds())))
+        pieces = [(q.area(), q.bounds()) for q in left_out.decompose()]
+        pieces = [(a, b) for a, b in pieces if a >= MIN_AREA_MM2]
+        if pieces:
+            box = np.array([b for _, b in pieces], float)
+            around = (*box[:, :2].min(axis=0), *box[:, 2:].max(axis=0))
+            area = max(a for a, _ in pieces)
+            out.append((float(z), float(area), tuple(float(v) for v in around), len(pieces)))
     return out
 
 
@@ -82,8 +88,16 @@ def narrow_ridges(solid: Solid, width: float) -> list[NarrowRidge]:
         if i == len(layers) or layers[i][0] - layers[i - 1][0] > 1.5 * LAYER_MM:
             run = layers[start:i]
             if len(run) >= RIDGE_LAYERS:
-                _, area, box = max(run, key=lambda layer: layer[1])
-                ridges.append(NarrowRidge((run[0][0], run[-1][0]), area, box))
+                boxes = np.array([layer[2] for layer in run])
+                around = (*boxes[:, :2].min(axis=0), *boxes[:, 2:].max(axis=0))
+                ridges.append(
+                    NarrowRidge(
+                        (run[0][0], run[-1][0]),
+                        max(layer[1] for layer in run),
+                        tuple(float(v) for v in around),
+                        max(layer[3] for layer in run),
+                    )
+                )
             start = i
     return ridges
 
@@ -111,14 +125,24 @@ def printability_warnings(ms: MoldSet, width: float | None = None) -> list[dict[
                 "part": p.name,
                 "width_mm": w,
                 "ridges": [
-                    {"z_mm": list(q.z_mm), "area_mm2": q.area_mm2, "box_mm": list(q.box_mm)}
+                    {
+                        "z_mm": list(q.z_mm),
+                        "area_mm2": q.area_mm2,
+                        "box_mm": list(q.box_mm),
+                        "pieces": q.pieces,
+                    }
                     for q in ridges
                 ],
                 "message": f"{p.name}: {len(ridges)} ridge(s) narrower than {w:g} mm, the "
                 f"tallest from z = {tall.z_mm[0]:.2f} to {tall.z_mm[1]:.2f} mm as printed, "
-                f"in x {x0:.1f}-{x1:.1f}, y {y0:.1f}-{y1:.1f} mm; a printer that makes "
+                f"{_pieces(tall.pieces)}in x {x0:.1f}-{x1:.1f}, y {y0:.1f}-{y1:.1f} mm; a "
+                "printer that makes "
                 f"nothing narrower prints it thinner or not at all (mold.min_print_width "
                 "sets the width)",
             }
         )
     return out
+
+
+def _pieces(n: int) -> str:
+    return "" if n == 1 else f"{n} pieces side by side "

@@ -49,6 +49,7 @@ def test_a_ridge_is_found_and_a_wide_one_and_a_rod_on_the_bed_are_not():
     thick = plate + Solid.box_between((5, 2, 2), (6.6, 18, 4))
     rod = Solid.cylinder(0.6, 30.0, axis="x", base=(0, 0, 0.6), segments=48)
     (ridge,) = narrow_ridges(thin, WIDTH)
+    assert ridge.pieces == 1
     assert 2.0 < ridge.z_mm[0] < ridge.z_mm[1] < 4.0
     assert ridge.z_mm[1] - ridge.z_mm[0] >= (RIDGE_LAYERS - 1) * LAYER_MM
     assert ridge.area_mm2 == pytest.approx(0.5 * 16, rel=1e-6)  # the whole fin's section
@@ -58,6 +59,20 @@ def test_a_ridge_is_found_and_a_wide_one_and_a_rod_on_the_bed_are_not():
     assert narrow_ridges(rod, WIDTH) == []
     assert len(narrow_layers(rod, WIDTH)) == 2  # where it meets the bed, and at its top
     assert narrow_ridges(thin, 0.4) == []  # a printer that makes 0.4 mm walls makes it
+
+
+def test_a_row_of_fins_is_one_ridge_of_many_pieces_boxed_together():
+    """Fins side by side (a pleated outer mold's, between its pleats) are one ridge: the box
+    holds them all and the count says how many, so no tie between equal fins picks one."""
+    plate = Solid.box_between((0, 0, 0), (30, 20, 2))
+    fins = plate
+    for x in (4.0, 12.0, 20.0):
+        fins = fins + Solid.box_between((x, 2, 2), (x + 0.5, 18, 4))
+    fins = fins + Solid.box_between((26, 8, 2), (26.5, 9, 4))  # 0.5 mm^2: counted too
+    (ridge,) = narrow_ridges(fins, WIDTH)
+    assert ridge.pieces == 4
+    assert ridge.box_mm == pytest.approx((4.0, 2.0, 26.5, 18.0))
+    assert ridge.area_mm2 == pytest.approx(0.5 * 16, rel=1e-6)  # the largest fin's
 
 
 def test_a_right_angled_corner_is_not_narrow():
@@ -73,6 +88,8 @@ def test_pleated_gaps_under_the_width_leave_narrow_fins_in_the_outer_mold():
     (warning,) = [w for w in printability_warnings(ms) if w["part"] == "outer-mold-bottom"]
     assert warning["code"] == "narrow" and warning["width_mm"] == WIDTH
     assert len(warning["ridges"]) >= 1 and "narrower than 0.8 mm" in warning["message"]
+    # one fin between each pair of its ten pleats, the row boxed together
+    assert max(r["pieces"] for r in warning["ridges"]) == design.params.pleat_count - 1
     assert printability_warnings(ms, width=0.4) == []  # 0.5 mm fins suit a finer printer
     assert printability_warnings(ms, width=0.0) == []
 
@@ -97,3 +114,17 @@ def test_mold_export_reports_them_too(tmp_path):
     assert "printability" not in json.loads((out / "manifest.json").read_text())
     text = CliRunner().invoke(cli, [*args[:-1], str(tmp_path / "again")])
     assert text.exit_code == 0 and "warning [mold-narrow]: outer-mold-bottom" in text.output
+    # `mold check` re-reads the files and reports the same ridge, at the manifest's width
+    checked = CliRunner().invoke(cli, ["mold", "check", str(out), "--json"])
+    assert checked.exit_code == 0, checked.output
+    (again,) = json.loads(checked.output)["printability"]  # the files are float32
+    assert again["message"] == narrow["message"] and again["width_mm"] == 0.8
+    assert [r["z_mm"] for r in again["ridges"]] == [r["z_mm"] for r in narrow["ridges"]]
+    assert again["ridges"][0]["area_mm2"] == pytest.approx(narrow["ridges"][0]["area_mm2"], 1e-4)
+    checked = CliRunner().invoke(cli, ["mold", "check", str(out)])
+    assert checked.exit_code == 0 and "warn narrow" in checked.output
+    assert narrow["message"] in checked.output
+    finer = CliRunner().invoke(cli, ["mold", "check", str(out), "--min-print-width", "0.4mm"])
+    assert finer.exit_code == 0 and "narrow" not in finer.output
+    bad = CliRunner().invoke(cli, ["mold", "check", str(out), "--min-print-width", "-1mm"])
+    assert bad.exit_code == 2 and "--min-print-width = '-1mm': must be" in bad.output
