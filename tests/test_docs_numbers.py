@@ -9,10 +9,12 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from fabkit.actuators import REGISTRY
 from fabkit.actuators.fish_assembly import build as build_fish
+from fabkit.analysis.characterize import characterize
 from fabkit.control.fish.hydro import tail_added_mass
 from fabkit.control.fish.model import tail_chain
 from fabkit.control.hw.arm_plants import torque_gain
@@ -147,3 +149,16 @@ def test_fish_tail_chain_tables(fish):
 )
 def test_half_unit_reads_the_printed_precision(printed, half):
     assert half_unit(printed) == pytest.approx(half, rel=1e-12)
+
+
+def test_characterization_table():
+    """docs/reproductions.md, 3.2.2.4: each default segment at the end of its fill."""
+    text = doc("reproductions.md")
+    for name in ("ribbed", "cylindrical", "pleated"):
+        morph = REGISTRY[name]
+        result = characterize(morph.build(morph.params_class()))
+        pressure, angle, energy, force = (number(c) for c in row(text, name)[1:5])
+        assert_printed(pressure, result.pressure_pa[-1] / 1e3, f"{name} pressure [kPa]")
+        assert_printed(angle, float(np.degrees(result.angle_rad[-1])), f"{name} angle [deg]")
+        assert_printed(energy, result.energy_j[-1], f"{name} fluid energy [J]")
+        assert_printed(force, result.blocking_force_n[-1], f"{name} blocking force [N]")
