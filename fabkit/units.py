@@ -43,13 +43,27 @@ _UNITS: dict[str, tuple[str, float]] = {
     "g": ("mass", 1e-3),
     "n": ("force", 1.0),
     "hz": ("frequency", 1.0),
+    "rad/s": ("frequency", 1.0 / (2.0 * 3.141592653589793)),  # angular: 1 Hz = 2 pi rad/s
     "": ("dimensionless", 1.0),
 }
+
+#: How messages spell a unit symbol (the table's keys are lower case).
+_SPELLING = {"pa": "Pa", "kpa": "kPa", "mpa": "MPa", "n": "N", "hz": "Hz"}
 
 #: The unit an error suggests for a bare number, by the unit it is parsed into.
 _EXAMPLE_UNIT = {"m": "mm", "pa": "kPa"}
 
-_NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([A-Za-z0-9]*)\s*$")
+_NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([A-Za-z0-9/]*)\s*$")
+
+
+def _spelled(unit: str) -> str:
+    """``unit`` as a message shows it (``"kpa"`` -> ``"kPa"``)."""
+    return _SPELLING.get(unit.lower(), unit)
+
+
+def _example(unit: str) -> str:
+    """The unit a message suggests for a value parsed into ``unit`` (mm for lengths)."""
+    return _EXAMPLE_UNIT.get(unit.lower(), _spelled(unit))
 
 
 def dimension_of(unit: str) -> str:
@@ -94,7 +108,7 @@ def parse_quantity(
     match = None if isinstance(text, int | float) else _NUMBER.match(str(text))
     if unit_required and (isinstance(text, int | float) or (match and match.group(2) == "")):
         raise ValidationError(
-            f"{parameter} = {text!r}: give the unit, e.g. '{text}{_EXAMPLE_UNIT.get(unit, unit)}'",
+            f"{parameter} = {text!r}: give the unit, e.g. '{text}{_example(unit)}'",
             parameter=parameter,
             value=text,
         )
@@ -114,11 +128,18 @@ def _parse_quantity(text: str | float | int, unit: str, *, parameter: str) -> fl
     match = _NUMBER.match(str(text))
     if match is None:
         raise ValidationError(
-            f"{parameter} = {text!r}: expected a number with an optional unit such as '2.8{unit}'",
+            f"{parameter} = {text!r}: expected a finite number with an optional unit, such as "
+            f"'2.8{_example(unit)}'",
             parameter=parameter,
             value=text,
         )
     number, given = float(match.group(1)), match.group(2)
+    if not math.isfinite(number):
+        raise ValidationError(
+            f"{parameter} = {text!r}: the number is too large to be finite",
+            parameter=parameter,
+            value=text,
+        )
     if given == "":
         return number
     if given.lower() not in _UNITS:
@@ -129,11 +150,14 @@ def _parse_quantity(text: str | float | int, unit: str, *, parameter: str) -> fl
         return convert(number, given, unit)
     except ValidationError:
         kind = _UNITS[unit.lower()][0]
-        article = "an" if kind[0] in "aeiou" else "a"
+        if kind == "dimensionless":
+            rule = f"takes no unit ('{given}' given): it is a plain number"
+        else:
+            article = "an" if kind[0] in "aeiou" else "a"
+            rule = f"is not {article} {kind} (want e.g. {_example(unit)})"
+            rule = f"unit '{given}' {rule}"
         raise ValidationError(
-            f"{parameter} = {text!r}: unit '{given}' is not {article} {kind} (want e.g. {unit})",
-            parameter=parameter,
-            value=text,
+            f"{parameter} = {text!r}: {rule}", parameter=parameter, value=text
         ) from None
 
 

@@ -26,7 +26,12 @@ def sim() -> None:
 @click.option(
     "--trajectory", type=click.Choice(["sine", "step"]), default="sine", show_default=True
 )
-@click.option("--omega", default="1", show_default=True, help="Reference frequency (rad/s).")
+@click.option(
+    "--omega",
+    default="1",
+    show_default=True,
+    help="Reference frequency (rad/s; units allowed: 1rad/s, 0.2Hz).",
+)
 @click.option("--duration", default="10s", show_default=True)
 @click.option("--dt", default="10ms", show_default=True, help="Control period.")
 @json_option
@@ -39,7 +44,7 @@ def arm(plant, controller, trajectory, omega, duration, dt, as_json) -> None:
         plant,
         controller,
         trajectory,
-        omega=parse_quantity(omega, "", parameter="--omega", positive=True),
+        omega=parse_quantity(omega, "rad/s", parameter="--omega", positive=True),
         duration_s=parse_quantity(duration, "s", parameter="--duration", positive=True),
         dt=parse_quantity(dt, "s", parameter="--dt", positive=True),
     )

@@ -1,3 +1,5 @@
+import math
+
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -56,9 +58,28 @@ def test_volume_conversion():
     [
         ("12kPa", "mm", "unit 'kPa' is not a length (want e.g. mm)"),
         ("3mm", "rad", "unit 'mm' is not an angle (want e.g. rad)"),
+        ("3mm", "pa", "unit 'mm' is not a pressure (want e.g. kPa)"),
+        ("12mm", "", "takes no unit ('mm' given): it is a plain number"),
     ],
 )
 def test_a_unit_of_the_wrong_kind_is_named_with_one_that_fits(text, unit, message):
     with pytest.raises(ValidationError) as err:
         parse_quantity(text, unit, parameter="--x")
     assert str(err.value).startswith(f"--x = '{text}': {message}")
+
+
+def test_rad_per_s_is_an_angular_frequency():
+    assert parse_quantity("1rad/s", "rad/s") == 1.0
+    assert parse_quantity("1Hz", "rad/s") == pytest.approx(2 * math.pi)
+    assert parse_quantity("2 Hz", "rad/s") == pytest.approx(4 * math.pi)
+
+
+@pytest.mark.parametrize("text", ["1e999mm", "-1e400", "1e309kPa"])
+def test_an_overflowing_number_is_refused_as_not_finite(text):
+    with pytest.raises(ValidationError, match=r"too large to be finite"):
+        parse_quantity(text, "mm", parameter="--x")
+
+
+def test_bare_number_messages_spell_the_unit():
+    with pytest.raises(ValidationError, match=r"such as '2.8kPa'"):
+        parse_quantity("abc", "pa", parameter="--p")
