@@ -348,10 +348,22 @@ def _run(model: _Model, solve, ss, what: str) -> bool:
             return False
 
 
-#: Retries of a failed static solve: (relative Newton tolerance, load-step multiplier). Exudyn's
-#: default 1e-8 is not reachable for a stiff film beam against the plate constraint (measured on
-#: the default ribbed segment); 1e-6 still resolves angles to ~1e-10 rad there.
-STATIC_RETRIES = ((None, 1), (1e-6, 1), (1e-6, 4))
+#: Retries of a failed static solve: (relative Newton tolerance, load-step multiplier, residual
+#: floor from round-off). Exudyn's default 1e-8 is not reachable for a stiff film beam against
+#: the plate constraint (measured on the default ribbed segment); 1e-6 still resolves angles to
+#: ~1e-10 rad there. At small loads (tip angles under ~1e-3 rad) the residual stalls at its
+#: round-off floor, above Exudyn's absolute tolerance (1e-10): the last retries accept that floor.
+STATIC_RETRIES = ((None, 1, False), (1e-6, 1, False), (1e-6, 1, True), (1e-6, 4, True))
+#: The Newton residual's round-off floor over ``eps * max(EA)``: measured 20-64 on the five
+#: default morphologies (the smallest absolute tolerance at which a 1 Pa solve converges); the
+#: margin of ~15 keeps it reachable. A residual at the floor moves the tip angle by < 1e-9 rad.
+RESIDUAL_FLOOR_FACTOR = 1000.0
+
+
+def residual_floor(beam: BeamModel) -> float:
+    """Absolute Newton tolerance a static solve of ``beam`` can reach: round-off in its stiffest
+    axial term, ``RESIDUAL_FLOOR_FACTOR * eps * max(EA)``."""
+    return RESIDUAL_FLOOR_FACTOR * float(np.finfo(float).eps) * float(np.max(beam.EA_N))
 
 
 def _solve_static(beam: BeamModel, settings: FemSettings, moment: float, blocking: bool):
@@ -359,20 +371,24 @@ def _solve_static(beam: BeamModel, settings: FemSettings, moment: float, blockin
         # unloaded: the straight reference state is the exact solution (Exudyn's Newton
         # residual norm is zero there and it reports a failure)
         return np.array([beam.length_m, 0.0]), 0.0, 0.0
-    for tolerance, factor in STATIC_RETRIES:
+    for tolerance, factor, floor in STATIC_RETRIES:
         model = _Model(beam, settings, moment, blocking)
         ss = model.simulation_settings(settings)
         ss.staticSolver.numberOfLoadSteps = settings.load_steps * factor
         if tolerance is not None:
             ss.staticSolver.newton.relativeTolerance = tolerance
+        if floor:
+            newton = ss.staticSolver.newton
+            newton.absoluteTolerance = max(newton.absoluteTolerance, residual_floor(beam))
         ok = _run(model, model.exu.SolveStatic, ss, "static solve")
         if ok:
             break
     if not ok:
+        steps = sorted({settings.load_steps * f for _, f, _ in STATIC_RETRIES})
         raise SolverError(
             f"static beam solve did not converge for M = {moment:.4g} N m with "
-            f"{settings.load_steps} load steps",
-            hint="raise FemSettings.load_steps",
+            f"{' or '.join(map(str, steps))} load steps",
+            hint="raise the load steps (FemSettings.load_steps) or the elements (--elements)",
         )
     pos, phi = model.tip_state()
     force = model.plate_force() if blocking else float("nan")

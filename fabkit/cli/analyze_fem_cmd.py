@@ -33,6 +33,15 @@ def _gauge(text: str, parameter: str) -> float:
     return value
 
 
+def _is_number(text: str) -> bool:
+    """A bare number, ``inf`` and ``nan`` among them (letters that are not a unit)."""
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
 def parse_pressure_range(text: str) -> list[float]:
     """``"0:60kPa:13"`` -> 13 pressures in Pa from 0 to 60 kPa; ``"30kPa"`` -> one. A bare
     start or stop takes the other's unit; bare numbers alone are pascals. Gauge pressures,
@@ -47,7 +56,7 @@ def parse_pressure_range(text: str) -> list[float]:
             value=text,
         )
     start, stop, count = parts
-    units = [_UNIT.search(s) for s in (start, stop)]
+    units = [None if _is_number(s) else _UNIT.search(s) for s in (start, stop)]
     if units[0] is None and units[1] is not None:
         start += units[1].group(0)
     if units[1] is None and units[0] is not None:

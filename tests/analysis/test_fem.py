@@ -119,6 +119,23 @@ def test_actuator_angle_grows_with_pressure_and_is_linear_when_small(ribbed):
     assert np.all(blocked.angle_rad[1:] < r.angle_rad[1:])  # the plate holds the tip back
 
 
+@pytest.mark.parametrize("name", ["ribbed", "cylindrical", "pleated", "fish_tail", "finger"])
+def test_pascal_pressures_solve_and_scale_linearly(name):
+    """Down to 1 Pa (tip angles ~1e-5 rad, where the Newton residual sits at its round-off
+    floor) the solve converges, and angle and plate force are the 1 kPa ones scaled down."""
+    m = get_morphology(name)
+    actuator = m.build(m.params_class())
+    pressures = [1.0, 60.0, 1e3]
+    for blocking in (False, True):
+        r = analyze_fem(actuator, pressures, blocking=blocking)
+        scale = np.asarray(pressures) / 1e3
+        np.testing.assert_allclose(r.angle_rad, r.angle_rad[-1] * scale, rtol=2e-3)
+        if blocking:
+            np.testing.assert_allclose(
+                r.blocking_force_N, r.blocking_force_N[-1] * scale, rtol=2e-3
+            )
+
+
 def test_parse_pressure_range():
     assert parse_pressure_range("0:60kPa:13") == pytest.approx(np.linspace(0, 6e4, 13))
     assert parse_pressure_range("10:20kPa:3") == pytest.approx([1e4, 1.5e4, 2e4])
@@ -127,6 +144,8 @@ def test_parse_pressure_range():
     for bad in ("0:60kPa", "0:60kPa:0", "0:60kg:3", "-600kPa", "nan", "0:inf:3", "0:1kPa:1001"):
         with pytest.raises(ValidationError):
             parse_pressure_range(bad)
+    with pytest.raises(ValidationError, match=r"--pressure stop = .inf.: expected a finite"):
+        parse_pressure_range("0:inf:3")  # the stop is to blame, not a unit 'inf' on the start
 
 
 def test_cli_json_reports_stiffness_moments_angles_and_forces():
