@@ -151,12 +151,24 @@ def loads(text: str, source: str | None = None) -> Design:
                 path=source,
                 line=_line_of_text(text, key),
             )
+    from fabkit.actuators import REGISTRY, get_morphology
+
     morphology = design.get("morphology")
     if not isinstance(morphology, str):
+        names = " | ".join(f'"{n}"' for n in REGISTRY)
         raise SpecError(
-            '[design] needs morphology = "ribbed" | "cylindrical" | "pleated"', path=source
+            f"[design] needs morphology = {names}"
+            + ("" if morphology is None else f", not {morphology!r}"),
+            path=source,
+            line=_line_of_text(text, "morphology") if morphology is not None else None,
         )
-    from fabkit.actuators import get_morphology
+    for key in ("name", "process", "notes"):
+        if key in design and not isinstance(design[key], str):
+            raise SpecError(
+                f"[design] {key} = {design[key]!r}: must be text (a quoted TOML string)",
+                path=source,
+                line=_line_of_text(text, key),
+            )
 
     try:
         get_morphology(morphology)

@@ -70,3 +70,25 @@ def test_overrides():
 def test_default_design_is_pleated_gripper():
     d = spec.default_design()
     assert d.morphology == "pleated" and d.params().variant == "unidirectional"
+
+
+@pytest.mark.parametrize(
+    ("line", "message"),
+    [
+        ("process = 3", r"\[design\] process = 3: must be text"),
+        ('process = ["lamination"]', r"process = \['lamination'\]: must be text"),
+        ("name = true", r"name = True: must be text"),
+    ],
+)
+def test_design_keys_must_be_text_and_name_their_line(line, message):
+    with pytest.raises(SpecError, match=message) as err:
+        spec.loads(f'[design]\nmorphology = "ribbed"\n{line}\n', source="s.toml")
+    assert "s.toml:3:" in str(err.value)
+
+
+def test_a_morphology_that_is_not_text_lists_every_morphology():
+    from fabkit.actuators import REGISTRY
+
+    with pytest.raises(SpecError) as err:
+        spec.loads("[design]\nmorphology = 3\n", source="s.toml")
+    assert "not 3" in str(err.value) and all(f'"{n}"' in str(err.value) for n in REGISTRY)
