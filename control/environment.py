@@ -121,7 +121,12 @@ def parse_environment(data: dict, source: str | None = None) -> Environment:
     if not (np.all(np.isfinite(pts)) and np.all(np.isfinite(nrm))):
         raise SpecError("boundary points and normals must be finite numbers", path=source)
     goals = []
-    for g in data.get("goals", []):
+    raw_goals = data.get("goals", [])
+    if not isinstance(raw_goals, list):
+        raise SpecError(
+            f"goals = {raw_goals!r}: must be a list of {{name, waypoints}} tables", path=source
+        )
+    for g in raw_goals:
         if not isinstance(g, dict):
             raise SpecError(f"goal {g!r}: must be a table with name and waypoints", path=source)
         try:
@@ -133,7 +138,12 @@ def parse_environment(data: dict, source: str | None = None) -> Environment:
                 f"goal {g.get('name')!r}: waypoints must be a list of [x, y, theta]", path=source
             )
         goals.append(Goal(str(g.get("name", f"goal {len(goals) + 1}")), wps))
-    q_limit = (data.get("arm") or {}).get("q_limit_rad")
+    arm = data.get("arm") or {}
+    if not isinstance(arm, dict):
+        raise SpecError(
+            f'arm = {arm!r}: must be a table such as {{"q_limit_rad": 1.0}}', path=source
+        )
+    q_limit = arm.get("q_limit_rad")
     base_angle = data.get("base_angle", 0.0)
     for key, value in (("base_angle", base_angle), ("arm.q_limit_rad", q_limit)):
         if value is not None and (

@@ -45,11 +45,24 @@ def test_signed_clearance():
         {},
         {"boundary": {"points": [[0, 0]], "normals": [[0, 0]]}},
         {"boundary": {"points": [[0, 0]], "normals": [[0, 1], [1, 0]]}},
+        {"boundary": {"points": [[0, 0]], "normals": [[0, 1]]}, "goals": 5},
+        {"boundary": {"points": [[0, 0]], "normals": [[0, 1]]}, "arm": 5},
+        {"boundary": {"points": [[0, 0]], "normals": [[0, 1]]}, "goals": [{"waypoints": 1}]},
     ],
 )
 def test_environment_validation(bad):
     with pytest.raises(SpecError):
         parse_environment(bad)
+
+
+@pytest.mark.parametrize(
+    ("key", "message"),
+    [("goals", r"goals = 5: must be a list"), ("arm", r"arm = 5: must be a table")],
+)
+def test_environment_names_a_key_of_the_wrong_type(key, message):
+    data = {"boundary": {"points": [[0, 0]], "normals": [[0, 1]]}, key: 5}
+    with pytest.raises(SpecError, match=message):
+        parse_environment(data)
 
 
 @pytest.mark.parametrize("goal", range(4))
