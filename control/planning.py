@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -263,8 +264,15 @@ def plan_grasp(
     lengths = np.asarray(arm.lengths, float)
     obj = np.asarray(obj_xy, float)
     g_off = gripper_length / 2.0 if gripper_offset is None else gripper_offset
-    if obj_radius <= 0 or step <= 0:
-        raise ValidationError("object radius and step must be positive", parameter="obj_radius")
+    for name, value in (("obj_radius", obj_radius), ("step", step)):
+        if not (math.isfinite(value) and value > 0):
+            raise ValidationError(
+                f"{name} = {value!r}: must be a finite length > 0 (m)", parameter=name, value=value
+            )
+    if obj.shape != (2,) or not np.all(np.isfinite(obj)):
+        raise ValidationError(
+            f"obj_xy = {obj_xy!r}: must be a finite (x, y) in metres", parameter="obj_xy"
+        )
     w_off = q_meas if q_off is None else np.asarray(q_off, float)
     wts = np.ones(arm.n) if weights is None else np.asarray(weights, float)
     tip = forward_kinematics(q_meas, lengths, arm.base_angle)[-1]
@@ -274,7 +282,15 @@ def plan_grasp(
     reach = float(lengths.sum())
     phi0 = float(np.arctan2(*(capture - obj)[::-1]))
     moves = max(1, int(np.floor(max(d2, 0.0) / step)))
-    radii = d1 - np.arange(1, moves + 1) * d2 / moves
+    # a circle point lies at least |obj| - r from the base, so radii below r_min are out of
+    # reach: keep the radii down to the first of them (where the loop stops), not every step
+    # toward an object kilometres away
+    r_min = float(np.linalg.norm(obj)) - reach - g_off
+    if d2 > 0 and r_min > d1 - d2:
+        moves_kept = max(1, min(moves, math.floor((d1 - r_min) * moves / d2) + 1))
+    else:
+        moves_kept = moves
+    radii = d1 - np.arange(1, moves_kept + 1) * d2 / moves
     qs, phis = [], []
     q = q_meas.copy()
     feasible = True

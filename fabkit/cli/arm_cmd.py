@@ -239,6 +239,12 @@ def grasp(obj, segment, count, effector, q_limit, base_angle, plot_path, force, 
     if len(parts) != 3:
         raise ValidationError(f"--object {obj!r}: expected X,Y,R", parameter="--object")
     x, y, r = (parse_quantity(v, "m", parameter="--object") for v in parts)
+    if r <= 0:
+        raise ValidationError(
+            f"--object {obj!r}: the radius R must be > 0, not {parts[2].strip()!r}",
+            parameter="--object",
+            value=obj,
+        )
     _, model = _model(segment, count, effector, q_limit)
     from dataclasses import replace
 

@@ -62,6 +62,8 @@ def test_cli_arm_show_and_grasp(tmp_path):
     assert (tmp_path / "g.png").read_bytes()[:4] == b"\x89PNG"
     bad = runner.invoke(cli, ["arm", "grasp", "--object", "1,2"])
     assert bad.exit_code == 2 and "X,Y,R" in bad.output
+    bad = runner.invoke(cli, ["arm", "grasp", "--object", "15cm,25cm,-2cm"])
+    assert bad.exit_code == 2 and "the radius R must be > 0, not '-2cm'" in bad.output
 
 
 def test_cli_arm_plan_reports_table_7_1_columns(tmp_path):

@@ -8,7 +8,7 @@ from fabkit.control.environment import load_environment, parse_environment
 from fabkit.control.ik import ArmKinematics
 from fabkit.control.pcc import forward_kinematics
 from fabkit.control.planning import plan_grasp, plan_whole_arm
-from fabkit.errors import SpecError
+from fabkit.errors import SpecError, ValidationError
 
 MAZE = Path(__file__).resolve().parents[2] / "examples" / "maze.json"
 HULL = HullModel(half_width=0.0168, bulge_gain=0.004)  # the cylindrical arm: 33.5 mm wide
@@ -103,6 +103,24 @@ def test_grasp_planner_reports_unreachable_objects():
     arm = ArmKinematics.uniform(6, 0.063, np.deg2rad(60), np.pi / 2)
     plan = plan_grasp(arm, np.zeros(6), [1.0, 1.0], 0.02, 0.06)
     assert not plan.feasible and len(plan.q) == 0
+    # a kilometre away: the approach circles stop at the first out of reach (the 5e10 steps of
+    # 2 cm it would take were once all allocated)
+    far = plan_grasp(arm, np.zeros(6), [1e9, 0.0], 0.02, 0.06)
+    assert not far.feasible and len(far.q) == 0 and far.solve_time_s < 1.0
+
+
+@pytest.mark.parametrize(
+    ("obj", "radius", "match"),
+    [
+        ([0.15, 0.25], -0.02, r"obj_radius = -0.02: must be a finite length > 0"),
+        ([0.15, 0.25], float("inf"), r"obj_radius = inf"),
+        ([0.15, float("nan")], 0.02, r"obj_xy = .*: must be a finite \(x, y\)"),
+    ],
+)
+def test_grasp_planner_names_a_bad_object(obj, radius, match):
+    arm = ArmKinematics.uniform(6, 0.063, np.deg2rad(60), np.pi / 2)
+    with pytest.raises(ValidationError, match=match):
+        plan_grasp(arm, np.zeros(6), obj, radius, 0.06)
 
 
 def test_hull_of_planned_configuration_is_inside_the_pipe(env):
