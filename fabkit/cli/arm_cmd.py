@@ -288,7 +288,7 @@ def grasp(obj, segment, count, effector, q_limit, base_angle, plot_path, force, 
     show_default=True,
     help="Stick-slip band per segment (an assumption; see control.scenarios).",
 )
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @json_option
 def grasp_trials(segment, count, effector, q_limit, repeats, dead_band, seed, as_json) -> None:
     """Thesis 7.1.3 in simulation: grasp and place at five locations, REPEATS times each.

@@ -48,7 +48,13 @@ def hw() -> None:
     "--controller", type=click.Choice(["curvature"]), default="curvature", show_default=True
 )
 @click.option("--duration", default="10s", show_default=True, help="Wall-clock run time.")
-@click.option("--seed", default=0, show_default=True, help="Seed of the emulators' faults.")
+@click.option(
+    "--seed",
+    type=click.IntRange(min=0),
+    default=0,
+    show_default=True,
+    help="Seed of the emulators' faults.",
+)
 @click.option(
     "--mocap-loss",
     type=FiniteFloat(),
@@ -75,10 +81,8 @@ def run(config_path, emulate, controller, duration, seed, mocap_loss, plant, as_
             seed=seed,
             plant=plant,
         ).to_dict()
-    except HilAborted as exc:
-        if as_json:
-            emit_json(exc.report.to_dict())
-        raise
+    except HilAborted:
+        raise  # with --json the error object carries the report (one object on stdout)
     if as_json:
         emit_json(report)
         return

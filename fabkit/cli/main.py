@@ -71,8 +71,14 @@ class FabkitGroup(click.Group):
     def invoke(self, ctx: click.Context):  # type: ignore[override]
         from fabkit.errors import FabkitError
 
+        # the sub-command's words: a usage error comes before --json's callback has run
+        wants_json = "--json" in [*getattr(ctx, "_protected_args", ()), *ctx.args]
         try:
             return super().invoke(ctx)
+        except click.UsageError as exc:
+            if wants_json:
+                click.echo(_usage_json(exc))
+            raise  # click prints the usage and the message on stderr, exit code 2
         except FabkitError as exc:
             if (ctx.obj or {}).get("debug"):
                 raise
@@ -90,16 +96,35 @@ class FabkitGroup(click.Group):
         except OSError as exc:
             if (ctx.obj or {}).get("debug"):
                 raise
+            if (ctx.obj or {}).get("json") or wants_json:
+                click.echo(_error_json(exc))
             click.echo(f"error: {exc}", err=True)
             ctx.exit(2)
 
 
-def _error_json(exc) -> str:
-    """The error as one JSON object on stdout, for a ``--json`` caller: its kind, message,
-    hint, the parameter and value it names, and a failed mold check's whole report."""
+def _usage_json(exc: click.UsageError) -> str:
+    """A command-line usage error (a bad option value, a missing option) as ``_error_json``
+    gives a fabkit error: the parameter is the option's name as typed."""
     import json
 
-    body = {"type": type(exc).__name__, "message": str(exc), "hint": exc.hint}
+    param = getattr(exc, "param", None)
+    name = None
+    if param is not None:
+        name = (param.opts or [param.name])[0] if hasattr(param, "opts") else param.name
+    body = {"type": type(exc).__name__, "message": exc.format_message(), "hint": None}
+    body["parameter"] = name
+    return json.dumps({"error": body})
+
+
+def _error_json(exc) -> str:
+    """The error as one JSON object on stdout, for a ``--json`` caller: its kind, message,
+    hint, the parameter and value it names, and a failed mold check's whole report. An
+    ``OSError`` gives the file it could not use as its value."""
+    import json
+
+    body = {"type": type(exc).__name__, "message": str(exc), "hint": getattr(exc, "hint", None)}
+    if isinstance(exc, OSError) and exc.filename is not None:
+        body["value"] = str(exc.filename)
     for key in ("parameter", "value"):
         if hasattr(exc, key):
             value = getattr(exc, key)
@@ -107,6 +132,7 @@ def _error_json(exc) -> str:
     report = getattr(exc, "report", None)
     if report is not None:
         body["report"] = report.to_dict()
+    body.update(getattr(exc, "details", None) or {})
     return json.dumps({"error": body}, default=str)
 
 

@@ -86,7 +86,7 @@ def decode(file, fixed_point, as_json) -> None:
     help="Closing speed, m/s.",
 )
 @click.option("--fixed-point", is_flag=True, help="Use the microcontroller's integer arithmetic.")
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @json_option
 def simulate(preset, distance, count, snr, motor, doppler, fixed_point, seed, as_json) -> None:
     """Send random command words through a simulated channel; report word and bit error rates."""
@@ -136,7 +136,7 @@ def simulate(preset, distance, count, snr, motor, doppler, fixed_point, seed, as
 )
 @click.option("--bits", type=click.IntRange(1, 10_000), default=200, show_default=True)
 @click.option("--motor", is_flag=True, help="Add the pump motor's broadband noise.")
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @json_option
 def range_cmd(preset, distances, bits, motor, seed, as_json) -> None:
     """Fig. A-3: alternating bits at 20 bit/s per distance; percent correct, longest run."""

@@ -26,23 +26,38 @@ def check(directory: str, min_print_width: str | None, as_json: bool) -> None:
     (warnings, not checks)."""
     from fabkit.molds.export import check_mold_set, load_mold_set
     from fabkit.molds.printability import printability_warnings
+    from fabkit.molds.verify import MoldCheckError
 
     width = None if min_print_width is None else _print_width(min_print_width)
     ms, file_warnings = load_mold_set(directory)
     report = check_mold_set(ms, file_warnings)
     narrow = printability_warnings(ms, width)  # an unreadable part is empty: nothing to say
+    if not as_json:
+        _echo_report(report, narrow)
+    try:
+        _raise_for_failures(directory, report)
+    except MoldCheckError as exc:
+        # --json: the error object alone (it carries the report), so stdout stays one object
+        exc.details = {"printability": narrow}
+        raise
     if as_json:
         emit_json({**report.to_dict(), "printability": narrow})
-    else:
-        for c in report.checks:
-            click.echo(f"{'ok  ' if c.passed else 'FAIL'} {c.name:<22} {c.message}")
-        for w in [*report.warnings, *narrow]:
-            click.echo(f"warn {w['code']:<22} {w['message']}")
+
+
+def _echo_report(report, narrow: list[dict]) -> None:
+    for c in report.checks:
+        click.echo(f"{'ok  ' if c.passed else 'FAIL'} {c.name:<22} {c.message}")
+    for w in [*report.warnings, *narrow]:
+        click.echo(f"warn {w['code']:<22} {w['message']}")
+
+
+def _raise_for_failures(directory: str, report) -> None:
+    """MoldCheckError when a check failed, naming the edited files where there are some."""
+    from fabkit.molds.verify import MoldCheckError
+
     unreadable = [w["file"] for w in report.warnings if w["code"] in ("mesh", "sha256")]
     if unreadable and report.failures:
         # a broken or edited file, not a broken design: say which, before any generic remedy
-        from fabkit.molds.verify import MoldCheckError
-
         raise MoldCheckError(
             f"{directory}: {len(report.failures)} checks failed on files that are not as written "
             f"({', '.join(sorted(set(unreadable)))})",

@@ -63,6 +63,41 @@ def test_an_error_under_json_is_a_json_object_on_stdout(runner):
     assert plain.exit_code == 2 and plain.stdout == ""
 
 
+@pytest.mark.parametrize(
+    ("args", "parameter"),
+    [
+        (["arm", "grasp-trials", "--seed", "-1", "--json"], "--seed"),
+        (
+            ["analyze", "channel", "--json", "--material", "ecoflex-00-30", "--steps", "0"],
+            "--steps",
+        ),
+        (["actuator", "show", "ribbed", "--json", "--no-such-option"], None),
+    ],
+)
+def test_a_usage_error_under_json_is_a_json_object_too(runner, args, parameter):
+    """click's own checks (ranges, choices, unknown options) fail before --json is read; the
+    JSON caller still gets one error object on stdout, and the usage text goes to stderr."""
+    bad = runner.invoke(cli, args)
+    assert bad.exit_code == 2
+    err = json.loads(bad.stdout)["error"]
+    assert err["parameter"] == parameter and err["message"]
+    assert "Usage:" in bad.stderr
+
+
+def test_an_os_error_under_json_is_a_json_object_naming_the_file(runner, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    spec = tmp_path / "t.toml"
+    spec.write_text(
+        '[sweep]\nname = "t"\nbase = "ribbed"\n[axes]\nchannel_count = { values = [5] }\n'
+        '[metrics]\nnames = ["chamber_volume_ml"]\n'
+    )
+    bad = runner.invoke(cli, ["sweep", str(spec), "--out", str(blocker / "sub"), "--json"])
+    assert bad.exit_code == 2
+    err = json.loads(bad.stdout)["error"]  # an OSError, not a fabkit error
+    assert err["type"] == "NotADirectoryError" and err["value"] == str(blocker / "sub")
+
+
 def test_a_closed_pipe_stops_the_command_quietly():
     """``fabkit ... | head``: the reader goes away before the output is written. The command
     stops with the shell's SIGPIPE status and no error line (it printed

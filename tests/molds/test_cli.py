@@ -73,6 +73,12 @@ def test_check_fails_on_a_tampered_manifest(exported, tmp_path):
     result = CliRunner().invoke(cli, ["mold", "check", str(broken)])
     assert result.exit_code == 2
     assert "no-intrusion failed: outer-mold-bottom" in result.output
+    # --json: exactly one object on stdout, the error carrying the report and printability
+    machine = CliRunner().invoke(cli, ["mold", "check", str(broken), "--json"])
+    assert machine.exit_code == 2
+    err = json.loads(machine.stdout)["error"]
+    assert not err["report"]["passed"] and err["printability"] == []
+    assert not err["report"]["checks"]["no-intrusion"]["passed"]
 
 
 def test_export_text_lists_the_warnings(tmp_path):
