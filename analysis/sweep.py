@@ -114,6 +114,12 @@ def run_sweep(
             parameter="scheduler",
             value=scheduler,
         )
+    if resume and force:
+        raise ValidationError(
+            "resume and force: --resume keeps the stored results, --force discards them; pass one",
+            parameter="force",
+            value=True,
+        )
     points = spec.validate()
     path = Path(out_dir) / RESULTS_FILE
     if path.exists() and not (resume or force):
@@ -121,10 +127,34 @@ def run_sweep(
             f"{path} exists; pass --resume to finish it or --force to restart",
             hint="--resume runs only the points that are missing",
         )
-    if path.exists() and force and not resume:
-        path.unlink()
+    if path.exists() and force:
+        for suffix in ("", "-wal", "-shm"):
+            Path(f"{path}{suffix}").unlink(missing_ok=True)
+    fresh = not path.exists()
     fingerprint = spec_fingerprint(spec, points)
     start = time.perf_counter()
+    try:
+        summary = _run(spec, points, path, fingerprint, scheduler, workers, progress, start)
+    except BaseException:
+        if fresh:
+            _discard_if_empty(path)  # a sweep that stored nothing leaves nothing to resume
+        raise
+    return summary
+
+
+def _discard_if_empty(path: Path) -> None:
+    """Remove a results file (and its WAL files) that holds no point."""
+    try:
+        with ResultStore(path) as store:
+            empty = not store.done_keys()
+    except FabkitError:
+        return
+    if empty:
+        for suffix in ("", "-wal", "-shm"):
+            Path(f"{path}{suffix}").unlink(missing_ok=True)
+
+
+def _run(spec, points, path, fingerprint, scheduler, workers, progress, start) -> SweepSummary:
     with ResultStore(path) as store:
         stored = store.get_meta("fingerprint")
         if stored is not None and stored != fingerprint:

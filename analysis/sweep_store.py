@@ -45,11 +45,19 @@ class ResultStore:
     """A sweep's ``results.sqlite``."""
 
     def __init__(self, path: str | Path) -> None:
+        from fabkit.errors import ExportError
+
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._db = sqlite3.connect(self.path, isolation_level=None, timeout=30.0)
-        self._db.execute("PRAGMA journal_mode=WAL")
-        self._db.executescript(_SCHEMA)
+        try:
+            self._db = sqlite3.connect(self.path, isolation_level=None, timeout=30.0)
+            self._db.execute("PRAGMA journal_mode=WAL")
+            self._db.executescript(_SCHEMA)
+        except sqlite3.Error as exc:  # not a database, or a directory it cannot write
+            raise ExportError(
+                f"{self.path}: cannot open it as a sweep's results database ({exc})",
+                hint="choose another --out, or --force to discard the file and restart",
+            ) from exc
 
     def close(self) -> None:
         self._db.close()

@@ -38,6 +38,7 @@ def sweep(spec_path, out_dir, workers, scheduler, resume, force, plot, as_json) 
     from fabkit.molds.metrics import SWEEP_METRICS
 
     spec = load_sweep(spec_path, plugins=SWEEP_METRICS)
+    _refuse_foreign_outputs(Path(out_dir), force, plot)
     with progress_bar(disable=as_json) as bar:
         task = bar.add_task(f"sweep {spec.name}", total=None)
 
@@ -68,3 +69,21 @@ def sweep(spec_path, out_dir, workers, scheduler, resume, force, plot, as_json) 
         f"stored, {summary.failed} failed, {summary.elapsed_s:.1f} s"
     )
     click.echo(f"  results: {summary.results_path}  ({csv_path.name})")
+
+
+def _refuse_foreign_outputs(out: Path, force: bool, plot: bool) -> None:
+    """results.csv and sweep.png are rewritten from results.sqlite after every run; where there
+    is no results.sqlite yet, files of those names are not this sweep's and need --force."""
+    from fabkit.analysis.sweep import RESULTS_FILE
+    from fabkit.errors import ExportError
+
+    if force or (out / RESULTS_FILE).exists():
+        return
+    names = ["results.csv", *(["sweep.png"] if plot else [])]
+    clash = [out / n for n in names if (out / n).exists()]
+    if clash:
+        raise ExportError(
+            f"{', '.join(map(str, clash))} exist{'s' if len(clash) == 1 else ''} without a "
+            f"{RESULTS_FILE} beside {'it' if len(clash) == 1 else 'them'}: not this sweep's "
+            "output; pass --force to replace, or choose another --out",
+        )

@@ -258,3 +258,66 @@ def test_mold_metric_is_unknown_without_the_plugin():
                 "metrics": {"names": ["mold_material_volume_ml"]},
             }
         ).validate()
+
+
+def test_resume_and_force_together_are_refused(tmp_path):
+    from fabkit.errors import ValidationError
+
+    with pytest.raises(ValidationError, match="pass one"):
+        run_sweep(small_spec(), tmp_path / "s", resume=True, force=True)
+    assert not (tmp_path / "s").exists()  # refused before any work
+
+
+def test_a_results_file_that_is_not_a_database_is_named(tmp_path):
+    out = tmp_path / "s"
+    out.mkdir()
+    (out / "results.sqlite").write_text("my notes, not a database\n" * 100)
+    with pytest.raises(ExportError, match=r"results.sqlite: cannot open it as a sweep's results"):
+        run_sweep(small_spec(), out, resume=True)
+    summary = run_sweep(small_spec(), out, force=True)  # --force discards it
+    assert summary.evaluated == 4
+
+
+def test_a_sweep_that_stores_nothing_leaves_no_results_file(tmp_path, monkeypatch):
+    """A run that fails before its first point (here: the evaluator raises) leaves no empty
+    results.sqlite behind that the next run would have to be told to --resume."""
+    import fabkit.analysis.sweep as sweep_module
+
+    def broken(*args, **kwargs):
+        raise OSError("scheduler unreachable")
+        yield  # pragma: no cover
+
+    monkeypatch.setattr(sweep_module, "_local", broken)
+    out = tmp_path / "s"
+    with pytest.raises(OSError, match="unreachable"):
+        run_sweep(small_spec(), out)
+    assert not (out / "results.sqlite").exists()
+    monkeypatch.undo()
+    assert run_sweep(small_spec(), out).evaluated == 4  # no --resume needed
+
+
+def test_cli_refuses_a_foreign_csv_or_plot_without_force(tmp_path):
+    from click.testing import CliRunner
+
+    from fabkit.cli.main import cli
+
+    spec = tmp_path / "t.toml"
+    spec.write_text(
+        '[sweep]\nname = "t"\nbase = "ribbed"\n'
+        "[axes]\nchannel_count = { values = [5, 7] }\n"
+        '[metrics]\nnames = ["chamber_volume_ml"]\n'
+    )
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "results.csv").write_text("my own data\n")
+    args = ["sweep", str(spec), "--out", str(out), "--no-plot"]
+    refused = CliRunner().invoke(cli, args)
+    assert refused.exit_code == 2 and "not this sweep's output" in refused.output
+    assert (out / "results.csv").read_text() == "my own data\n"
+    assert not (out / "results.sqlite").exists()
+    forced = CliRunner().invoke(cli, [*args, "--force"])
+    assert forced.exit_code == 0, forced.output
+    assert (out / "results.csv").read_text().startswith("key,")
+    # its own outputs are rewritten on --resume without --force
+    again = CliRunner().invoke(cli, [*args, "--resume"])
+    assert again.exit_code == 0, again.output
