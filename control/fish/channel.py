@@ -114,6 +114,11 @@ PRESETS: dict[str, ChannelPreset] = {
 }
 
 
+#: The in-band SNRs a channel accepts, dB: 300 dB puts the noise at 1e-15 of the pulse (a
+#: double's round-off); -100 dB is noise 1e5 times the pulse, far past any decoding.
+SNR_RANGE_DB = (-100.0, 300.0)
+
+
 @dataclass(frozen=True)
 class ChannelParams:
     """What the channel simulator needs: environment, range, noise, motion and seed.
@@ -143,6 +148,14 @@ class ChannelParams:
                 f"channel.distance_m = {self.distance_m!r}: must be at least 0.1 m",
                 parameter="channel.distance_m",
                 value=self.distance_m,
+            )
+        if self.snr_db is not None and not SNR_RANGE_DB[0] <= self.snr_db <= SNR_RANGE_DB[1]:
+            raise ValidationError(
+                f"channel.snr_db = {self.snr_db!r} (--snr): must be from {SNR_RANGE_DB[0]:g} to "
+                f"{SNR_RANGE_DB[1]:g} dB (beyond 300 dB the noise is under the signal's "
+                "round-off)",
+                parameter="channel.snr_db",
+                value=self.snr_db,
             )
         if abs(self.doppler_m_s) >= 0.1 * SOUND_SPEED_M_S:
             raise ValidationError(

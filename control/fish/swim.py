@@ -353,9 +353,10 @@ def swim(
     """Swim with ``command`` for ``duration_s`` from rest at the model's depth."""
     import time
 
-    if not 0 < duration_s <= 3600:
+    if not record_dt <= duration_s <= 3600:
         raise ValidationError(
-            f"duration = {duration_s:g} s: must be in (0, 3600]",
+            f"duration = {duration_s:g} s: must be from {record_dt:g} s (one recorded sample) "
+            "to 3600 s",
             parameter="duration",
             value=duration_s,
         )

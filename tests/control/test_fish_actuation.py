@@ -196,3 +196,15 @@ def test_scalar_fast_paths_equal_the_array_formulas(x, bias, alpha):
     cl_a, cd_a = plane.coefficients(np.array([alpha]))
     assert cl == pytest.approx(float(cl_a[0]), rel=1e-12, abs=1e-15)
     assert cd == pytest.approx(float(cd_a[0]), rel=1e-12, abs=1e-15)
+
+
+@pytest.mark.parametrize("duration", [1e-3, 0.02, 0.0, -1.0, 3601.0])
+def test_swim_refuses_a_duration_with_no_recorded_sample(fm, duration):
+    """Under one record interval (0.05 s) the trace would be empty (it crashed indexing it)."""
+    with pytest.raises(ValidationError, match=r"must be from 0.05 s \(one recorded sample\)"):
+        swim(Command(3, "medium"), duration, fish_model=fm)
+
+
+def test_the_shortest_swim_has_one_sample(fm):
+    trace = swim(Command(3, "medium"), 0.05, fish_model=fm)
+    assert len(trace.t) == 1

@@ -354,3 +354,10 @@ def test_modem_range_cli_json():
     points = json.loads(result.output)["points"]
     assert [p["distance_m"] for p in points] == [2.0, 20.0]
     assert all(p["percent_correct"] == 100.0 for p in points)
+
+
+@pytest.mark.parametrize("snr", [1e9, 301.0, -101.0])
+def test_an_snr_out_of_range_is_refused(snr):
+    with pytest.raises(ValidationError, match=r"channel.snr_db = .* \(--snr\): must be from -100"):
+        ChannelParams(snr_db=snr)
+    assert ChannelParams(snr_db=300.0).snr_db == 300.0
