@@ -272,9 +272,13 @@ class AugmentedModel:
     def _q(self, q) -> np.ndarray:
         q = np.asarray(q, dtype=float)
         # the sum is finite iff every entry is (a list sum is the cheapest check for small n)
-        if q.shape != (self.n,) or not math.isfinite(sum(q.tolist())):
+        if q.shape != (self.n,):
             raise ValidationError(
-                f"q has shape {q.shape}: expected ({self.n},) finite values",
+                f"q has shape {q.shape}: expected ({self.n},) finite values", parameter="q"
+            )
+        if not math.isfinite(sum(q.tolist())):
+            raise ValidationError(
+                f"q = {np.array2string(q, precision=3)}: expected {self.n} finite values",
                 parameter="q",
             )
         return q

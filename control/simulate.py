@@ -76,6 +76,13 @@ def simulate_arm(
     for name, value in (("omega", omega), ("duration_s", duration_s), ("dt", dt)):
         if not (math.isfinite(value) and value > 0):
             raise ValidationError(f"{name} = {value:g}: must be > 0", parameter=name, value=value)
+    if trajectory == "sine" and omega * dt >= math.pi:
+        raise ValidationError(
+            f"omega = {omega:g} rad/s: a sine sampled every {dt:g} s must stay below the Nyquist "
+            f"limit pi / dt = {math.pi / dt:.4g} rad/s",
+            parameter="omega",
+            value=omega,
+        )
     if duration_s / dt > MAX_CONTROL_STEPS:
         raise ValidationError(
             f"duration_s / dt = {duration_s:g} s / {dt:g} s: at most {MAX_CONTROL_STEPS:,} "
@@ -95,7 +102,14 @@ def simulate_arm(
             "final_q_ref": run.q_ref[-1].tolist(),
         }
     elif controller == "pid":
-        pid, _, tau_c = simc_benchmark(lambda: _plant(plant)[0], n)
+        from .model_control import SimcPid
+
+        _, models, tau_c = simc_benchmark(lambda: _plant(plant)[0], n)
+        # SIMC's bound tau_c >= theta, with the sampled loop's extra delay dt / 2 (a zero-order
+        # hold): the thesis-implied tau_c is 1.4 ms on the generated arm, whose fitted delays
+        # reach 42 ms, and that loop diverged at the 10 ms period
+        tau_c = max(tau_c, max(m.delay for m in models) + dt / 2)
+        pid = SimcPid.from_models(models, tau_c)
         sim.reset()
         run = run_tracking(sim, pid, ref, duration_s, dt)
         result = {
@@ -108,7 +122,11 @@ def simulate_arm(
         ctrl = CartesianImpedanceController(model, IMPEDANCE_GAIN, IMPEDANCE_GAIN)
         q_goal = ref(duration_s)[0]
         x_d = forward_kinematics(q_goal, model.lengths, model.base_angle)[-1, :2]
-        sim.reset(np.full(n, IMPEDANCE_START_RAD))
+        start_q = np.full(n, IMPEDANCE_START_RAD)
+        if hasattr(sim, "reset_curvature"):  # the MuJoCo chain: spread over its hinges
+            sim.reset_curvature(start_q)
+        else:
+            sim.reset(start_q)
         steps = round(duration_s / dt)
         for _ in range(steps):
             sim.step(ctrl(sim.q(), sim.dq(), x_d, dt), dt)

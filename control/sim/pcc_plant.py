@@ -26,6 +26,9 @@ from ..pcc import forward_kinematics
 #: Default integration step [s]: well under the fastest time constant of the thesis' arm
 #: (point masses of ~0.05 kg on 0.5 N m/rad springs: periods of tenths of a second).
 DEFAULT_STEP_S = 1e-3
+#: Curvature [rad] past which a segment's state counts as diverged: 16 full turns, which no
+#: constant-curvature segment comes near (the solve runs on to inf or nan soon after).
+DIVERGED_RAD = 100.0
 
 
 class PccPlant:
@@ -84,6 +87,8 @@ class PccPlant:
         implicit = np.diag(h * m.damping + h * h * k)
         q, dq = self._q, self._dq
         for _ in range(steps):
+            if not np.max(np.abs(q)) <= DIVERGED_RAD:  # also true for nan
+                break
             t = m.terms(q, dq)  # B, C, G, J and the tip from one kinematic pass
             rhs = tau - t.C @ dq - t.G - k * q
             if self.f_ext is not None:
@@ -91,8 +96,12 @@ class PccPlant:
                 rhs = rhs + np.asarray(f, float) @ t.J
             dq = np.linalg.solve(t.B + implicit, t.B @ dq + h * rhs)
             q = q + h * dq
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(dq))):
-            raise SolverError(f"the PCC plant diverged at t = {self.time:g} s (step {h:g} s)")
+        if not (np.max(np.abs(q)) <= DIVERGED_RAD and np.all(np.isfinite(dq))):
+            raise SolverError(
+                f"the PCC plant diverged at t = {self.time:g} s (step {h:g} s): a segment bent "
+                f"past {DIVERGED_RAD:g} rad",
+                hint="the controller is unstable on this plant at this control period",
+            )
         self._q, self._dq = q, dq
         self.time += dt
         return self.q()

@@ -1,5 +1,6 @@
 import json
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
@@ -44,3 +45,34 @@ def test_bad_choices_are_named():
         simulate_arm("rigid")
     bad = CliRunner().invoke(cli, ["sim", "arm", "--duration", "-1s"])
     assert bad.exit_code == 2 and "error:" in bad.output
+
+
+@pytest.mark.parametrize("plant", ["pcc", "mujoco", "generated"])
+def test_every_plant_runs_every_controller(plant):
+    """The impedance run on the MuJoCo chain reset with 6 values where it wants 60 hinges, and
+    the SIMC PID on the generated arm (tau_c 1.4 ms against fitted delays to 42 ms) diverged to
+    3e101 rad; tau_c is now held at SIMC's bound theta + dt / 2."""
+    for controller in ("impedance", "pid"):
+        result = simulate_arm(plant, controller, "sine", omega=0.5, duration_s=2.0)
+        values = [result.get("l2_rad", 0.0), result.get("final_error_m", 0.0)]
+        assert all(np.isfinite(values)) and max(values) < 10.0, (controller, result)
+        if controller == "pid":
+            assert result["simc_tau_c_s"] >= 0.005  # at least dt / 2
+
+
+def test_a_diverging_loop_is_an_error_not_a_number():
+    from fabkit.control.sim.pcc_plant import DIVERGED_RAD, PccPlant
+    from fabkit.control.simulate import _plant
+    from fabkit.errors import SolverError
+
+    plant, _ = _plant("pcc")
+    assert isinstance(plant, PccPlant)
+    with pytest.raises(SolverError, match=f"bent past {DIVERGED_RAD:g} rad"):
+        for _ in range(200):
+            plant.step(np.full(plant.n, 1e6), 0.01)  # a torque no segment can hold
+
+
+def test_a_sine_above_the_nyquist_limit_is_refused():
+    with pytest.raises(ValidationError, match=r"omega = 1e\+09 rad/s: .* Nyquist"):
+        simulate_arm("pcc", "curvature", "sine", omega=1e9)
+    assert simulate_arm("pcc", "curvature", "step", omega=1e9, duration_s=0.1)["l2_rad"] >= 0
