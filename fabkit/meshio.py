@@ -7,6 +7,7 @@ fixed zip dates, sorted JSON keys.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import io
 import json
@@ -187,11 +188,24 @@ def write_atomic(path: str | os.PathLike[str], data: bytes, *, force: bool = Fal
     temp file behind. New files get mode 0o644, overwritten ones keep their mode.
     """
     target = Path(path)
-    exists = target.exists()
-    if exists and not force:
+    if target.exists() and not force:
         _refuse_existing(target)
-    mode = target.stat().st_mode & 0o777 if exists else 0o644
+    tmp = _stage(target, data)
+    try:
+        os.replace(tmp, target)
+    except OSError as exc:
+        raise ExportError(f"cannot write {target}: {exc}") from exc
+    finally:
+        tmp.unlink(missing_ok=True)  # gone after a replace; left by a failed one
+    log.debug("wrote %s (%d bytes)", target, len(data))
+
+
+def _stage(target: Path, data: bytes) -> Path:
+    """``data`` in a fsynced temp file beside ``target`` (its mode if it exists, else 0o644),
+    ready for ``os.replace``; ExportError, and no temp file left, when it cannot be written."""
+    mode = target.stat().st_mode & 0o777 if target.exists() else 0o644
     tmp_name: str | None = None
+    staged = False
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(
@@ -202,14 +216,13 @@ def write_atomic(path: str | os.PathLike[str], data: bytes, *, force: bool = Fal
             handle.flush()
             os.fsync(handle.fileno())
         os.chmod(tmp_name, mode)
-        os.replace(tmp_name, target)
-        tmp_name = None
+        staged = True
     except OSError as exc:
         raise ExportError(f"cannot write {target}: {exc}") from exc
     finally:
-        if tmp_name is not None:
+        if not staged and tmp_name is not None:  # any exception, KeyboardInterrupt too
             Path(tmp_name).unlink(missing_ok=True)
-    log.debug("wrote %s (%d bytes)", target, len(data))
+    return Path(tmp_name)
 
 
 def safe_name(name: str) -> str:
@@ -233,10 +246,13 @@ def write_files(
     """Write each ``name -> bytes`` under ``directory``; return ``name -> sha256``.
 
     All names and targets are checked before anything is written, so a refusal writes nothing.
-    The names are recorded in :data:`PACKAGE_INDEX`. With ``force`` the new package replaces
-    the one there: files the earlier package's index lists and this one does not write are
-    removed after every new file is in place (a parts folder never mixes two designs). Files
-    no fabkit index lists are never touched.
+    Every file is first written to a temp file beside its target; only when all of them are
+    written do they replace their targets, so a failure (a full disk, a file where a folder
+    should be) leaves the directory as it was, folders included. The names are recorded in
+    :data:`PACKAGE_INDEX`. With ``force`` the new package replaces the one there: files the
+    earlier package's index lists and this one does not write are removed after every new file
+    is in place (a parts folder never mixes two designs). Files no fabkit index lists are never
+    touched.
     """
     root = Path(directory)
     targets = {name: root / safe_name(name) for name in files}
@@ -244,11 +260,30 @@ def write_files(
         for target in targets.values():
             if target.exists():
                 _refuse_existing(target)
+    for target in targets.values():
+        if target.is_dir():
+            raise ExportError(f"cannot write {target}: a folder of that name is in the way")
     earlier = _read_index(root)
+    missing = _missing_dirs(root, targets.values())
+    staged: dict[str, Path] = {}
+    try:
+        for name, data in files.items():
+            staged[name] = _stage(targets[name], data)
+    except BaseException:
+        for tmp in staged.values():
+            tmp.unlink(missing_ok=True)
+        for folder in sorted(missing, key=lambda d: len(d.parts), reverse=True):
+            with contextlib.suppress(OSError):
+                folder.rmdir()  # only the folders this call made, and only when empty
+        raise
     hashes = {}
-    for name, data in files.items():
-        write_atomic(targets[name], data, force=force)
-        hashes[name] = sha256_hex(data)
+    for name, tmp in staged.items():
+        try:
+            os.replace(tmp, targets[name])
+        except OSError as exc:
+            raise ExportError(f"cannot write {targets[name]}: {exc}") from exc
+        hashes[name] = sha256_hex(files[name])
+        log.debug("wrote %s (%d bytes)", targets[name], len(files[name]))
     kept = set(files)
     if force:
         for name in sorted(earlier - kept):
@@ -258,6 +293,19 @@ def write_files(
     index = (json.dumps(sorted(kept), indent=1) + "\n").encode()
     write_atomic(root / PACKAGE_INDEX, index, force=True)
     return hashes
+
+
+def _missing_dirs(root: Path, targets) -> set[Path]:
+    """The folders (``root`` among them) that writing ``targets`` would create."""
+    missing = set()
+    for target in targets:
+        folder = target.parent
+        while not folder.exists() and folder not in missing:
+            missing.add(folder)
+            if folder == folder.parent:
+                break
+            folder = folder.parent
+    return missing
 
 
 def _read_index(root: Path) -> set[str]:

@@ -262,6 +262,37 @@ def test_write_files_all_or_nothing(tmp_path: Path) -> None:
     assert (tmp_path / "parts" / "b.stl").read_bytes() == b"B"
 
 
+def _everything(root: Path) -> list[str]:
+    return sorted(str(p.relative_to(root)) for p in root.rglob("*"))
+
+
+def test_write_files_that_fail_midway_leave_the_directory_as_it_was(tmp_path: Path) -> None:
+    """A file where a folder must go fails the write after other files were written: those
+    are never put in place, and the folders made for them are removed again."""
+    out = tmp_path / "pkg"
+    out.mkdir()
+    (out / "molds").write_text("a file, not a folder")
+    files = {"actuator/a.stl": b"A", "actuator/sub/b.stl": b"B", "molds/parts/c.stl": b"C"}
+    before = _everything(out)
+    with pytest.raises(ExportError, match=r"cannot write .*molds/parts/c\.stl"):
+        meshio.write_files(out, files)
+    assert _everything(out) == before
+    # with --force over an earlier package, its files keep their content
+    meshio.write_files(tmp_path / "old", {"actuator/a.stl": b"old A", "x.json": b"old"})
+    (tmp_path / "old" / "molds").write_text("in the way")
+    with pytest.raises(ExportError):
+        meshio.write_files(tmp_path / "old", files, force=True)
+    assert (tmp_path / "old" / "actuator" / "a.stl").read_bytes() == b"old A"
+    assert not any(p.name.endswith(".tmp") for p in (tmp_path / "old").rglob("*"))
+
+
+def test_write_files_refuses_a_folder_in_a_files_place(tmp_path: Path) -> None:
+    (tmp_path / "a.stl").mkdir()
+    with pytest.raises(ExportError, match="a folder of that name is in the way"):
+        meshio.write_files(tmp_path, {"b.stl": b"B", "a.stl": b"A"}, force=True)
+    assert not (tmp_path / "b.stl").exists()
+
+
 def _tree(root: Path) -> list[str]:
     return sorted(str(p.relative_to(root)) for p in root.rglob("*") if p.is_file())
 
