@@ -107,6 +107,14 @@ def check_morphology(process: str, morphology: str) -> None:
         raise _cannot_make(proc, morphology)
 
 
+def process_hint(names: list[str]) -> str | None:
+    """How to choose one of the processes ``names``, where each command takes it."""
+    if not names:
+        return None
+    choice = " or ".join(repr(n) for n in names)
+    return f"choose process {choice}: [design] process in a spec, --process on mold export"
+
+
 def _cannot_make(proc: Process, morphology: str) -> ValidationError:
     capable = processes_for(morphology)
     return ValidationError(
@@ -115,7 +123,7 @@ def _cannot_make(proc: Process, morphology: str) -> ValidationError:
         f"{', '.join(capable)}",
         parameter="process",
         value=proc.name,
-        hint=f"use --process {capable[0]}" if capable else None,
+        hint=process_hint(capable),
     )
 
 
@@ -131,5 +139,6 @@ __all__ = [
     "Step",
     "check_morphology",
     "get_process",
+    "process_hint",
     "processes_for",
 ]

@@ -573,7 +573,7 @@ def _pour_layers(poured):
 
 
 def _portless(actuator: Actuator, chamber: Chamber) -> ValidationError:
-    from . import processes_for  # the registry imports this module lazily
+    from . import process_hint, processes_for  # the registry imports this module lazily
 
     others = [p for p in processes_for(actuator.morphology) if p != "lost-wax"]
     return ValidationError(
@@ -581,7 +581,7 @@ def _portless(actuator: Actuator, chamber: Chamber) -> ValidationError:
         "so its wax core could neither stand on a support rod nor be melted out",
         parameter="process",
         value="lost-wax",
-        hint=f"use --process {' or '.join(others)}" if others else None,
+        hint=process_hint(others),
     )
 
 

@@ -384,7 +384,9 @@ def test_lost_wax_refuses_a_chamber_without_a_port():
 
     with pytest.raises(ValidationError, match="no port") as err:
         make_mold_set(_build("ribbed"), "lost-wax")
-    assert err.value.hint == "use --process lamination"
+    assert err.value.hint == (
+        "choose process 'lamination': [design] process in a spec, --process on mold export"
+    )
 
 
 def _drilled_pleated():
