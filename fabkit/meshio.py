@@ -187,7 +187,7 @@ def write_atomic(path: str | os.PathLike[str], data: bytes, *, force: bool = Fal
     Refuses an existing target unless ``force``; creates parent directories; never leaves a
     temp file behind. New files get mode 0o644, overwritten ones keep their mode.
     """
-    target = Path(path)
+    target = _nonempty_path(path, "output file")
     if target.exists() and not force:
         _refuse_existing(target)
     tmp = _stage(target, data)
@@ -198,6 +198,13 @@ def write_atomic(path: str | os.PathLike[str], data: bytes, *, force: bool = Fal
     finally:
         tmp.unlink(missing_ok=True)  # gone after a replace; left by a failed one
     log.debug("wrote %s (%d bytes)", target, len(data))
+
+
+def _nonempty_path(path: str | os.PathLike[str], what: str) -> Path:
+    """``path`` as a Path; an empty one (``--out ""``) is refused, not read as ``.``."""
+    if not os.fspath(path):
+        raise ExportError(f"the {what} is an empty path", hint="give a file or folder name")
+    return Path(path)
 
 
 def _stage(target: Path, data: bytes) -> Path:
@@ -254,7 +261,7 @@ def write_files(
     is in place (a parts folder never mixes two designs). Files no fabkit index lists are never
     touched.
     """
-    root = Path(directory)
+    root = _nonempty_path(directory, "output folder")
     targets = {name: root / safe_name(name) for name in files}
     if not force:
         for target in targets.values():

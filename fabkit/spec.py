@@ -113,6 +113,8 @@ def parse_assignment(text: str) -> tuple[str, Any]:
 
 def load(path: str | Path) -> Design:
     """Read a design spec file."""
+    if not str(path):
+        raise SpecError("the spec path is empty: give a TOML file", path="''")
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")

@@ -374,3 +374,12 @@ def test_a_cut_off_binary_stl_says_so(tmp_path: Path, keep: int) -> None:
     cut.write_bytes(whole.read_bytes()[:keep])
     with pytest.raises(ExportError, match=r"cut off|too short"):
         meshio.load_mesh(cut)
+
+
+def test_an_empty_output_path_is_refused_not_read_as_the_current_folder(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(ExportError, match="output file is an empty path"):
+        meshio.write_atomic("", b"x", force=True)
+    with pytest.raises(ExportError, match="output folder is an empty path"):
+        meshio.write_files("", {"a.stl": b"A"}, force=True)
+    assert list(tmp_path.iterdir()) == []

@@ -92,3 +92,8 @@ def test_a_morphology_that_is_not_text_lists_every_morphology():
     with pytest.raises(SpecError) as err:
         spec.loads("[design]\nmorphology = 3\n", source="s.toml")
     assert "not 3" in str(err.value) and all(f'"{n}"' in str(err.value) for n in REGISTRY)
+
+
+def test_an_empty_spec_path_is_named():
+    with pytest.raises(SpecError, match="the spec path is empty"):
+        spec.load("")
