@@ -147,9 +147,19 @@ def cli(ctx: click.Context, debug: bool) -> None:
     logging.basicConfig(level=logging.DEBUG if debug else logging.WARNING)
 
 
+def debug_first(args: list[str]) -> list[str]:
+    """``--debug`` is the root group's option; anywhere before a ``--`` it is moved to the
+    front, so ``fabkit actuator show foo --debug`` works as ``fabkit --debug actuator ...``."""
+    end = args.index("--") if "--" in args else len(args)
+    if "--debug" not in args[:end]:
+        return args
+    rest = [a for i, a in enumerate(args) if not (i < end and a == "--debug")]
+    return ["--debug", *rest]
+
+
 def main() -> None:
     """Console-script entry point."""
-    cli(prog_name="fabkit")
+    cli(args=debug_first(sys.argv[1:]), prog_name="fabkit")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -329,3 +329,18 @@ def test_a_spec_that_is_not_text_is_refused(runner, tmp_path):
     spec.write_bytes(b"\xff\xfe\x00binary")
     result = runner.invoke(cli, ["actuator", "show", "--spec", str(spec)])
     assert result.exit_code == 2 and "not UTF-8 text" in result.output
+
+
+@pytest.mark.parametrize(
+    ("args", "expected"),
+    [
+        (["actuator", "show", "foo", "--debug"], ["--debug", "actuator", "show", "foo"]),
+        (["--debug", "build"], ["--debug", "build"]),
+        (["build", "--out", "x"], ["build", "--out", "x"]),
+        (["sweep", "s.toml", "--", "--debug"], ["sweep", "s.toml", "--", "--debug"]),
+    ],
+)
+def test_debug_is_read_wherever_it_is_typed(args, expected):
+    from fabkit.cli.main import debug_first
+
+    assert debug_first(args) == expected
