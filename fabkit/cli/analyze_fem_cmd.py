@@ -7,7 +7,13 @@ import re
 
 import click
 
-from fabkit.cli.common import json_option, resolve_design, set_option, spec_option
+from fabkit.cli.common import (
+    json_option,
+    options_named,
+    resolve_design,
+    set_option,
+    spec_option,
+)
 from fabkit.errors import ValidationError
 
 _UNIT = re.compile(r"[A-Za-z]+\s*$")
@@ -94,7 +100,8 @@ def fem(morph, spec_path, assignments, pressure, elements, blocking, as_json) ->
     from fabkit.cli.output import emit_json, emit_table
 
     pressures = parse_pressure_range(pressure)
-    settings = FemSettings() if elements is None else FemSettings(elements=elements)
+    with options_named({"fem.elements": "--elements"}):
+        settings = FemSettings() if elements is None else FemSettings(elements=elements)
     design = resolve_design(morph, spec_path, assignments)
     act = get_morphology(design.morphology).build(design.params())
     result = analyze_fem(act, pressures, settings, blocking=blocking)

@@ -54,10 +54,12 @@ def geometry_options(fn):
 
 def _model(segment, count, effector, q_limit, env=None):
     from fabkit.actuators.assembly import ArmParams, build_arm
+    from fabkit.cli.common import options_named
     from fabkit.control.arm import arm_model
     from fabkit.units import parse_quantity
 
-    arm = build_arm(ArmParams(segment=segment, segment_count=count, end_effector=effector))
+    with options_named({"arm.segment_count": "--segments"}):
+        arm = build_arm(ArmParams(segment=segment, segment_count=count, end_effector=effector))
     model = arm_model(arm, base_angle=env.base_angle if env is not None else 0.0)
     if q_limit == "thesis":
         from fabkit.control.arm import THESIS_Q_LIMIT_RAD, THESIS_Q_LIMIT_SOURCE

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
+
 import click
 
 from fabkit.errors import ValidationError
@@ -29,6 +32,21 @@ class FiniteFloat(click.ParamType):
             hi = "inf" if self.hi is None else f"{self.hi:g}"
             self.fail(f"{value!r}: must be in [{lo}, {hi}]", param, ctx)
         return number
+
+
+@contextmanager
+def options_named(names: dict[str, str]) -> Iterator[None]:
+    """Name the command-line option in a ValidationError of the library parameter it sets
+    (``names``: parameter -> option): ``--elements: fem.elements = 0: must be at least 1``."""
+    try:
+        yield
+    except ValidationError as exc:
+        option = names.get(exc.parameter or "")
+        if option is None:
+            raise
+        raise ValidationError(
+            f"{option}: {exc}", parameter=option, value=exc.value, hint=exc.hint
+        ) from exc
 
 
 def _note_json(ctx: click.Context, _param: click.Parameter, value: bool) -> bool:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from fabkit.cli.common import FiniteFloat, json_option
+from fabkit.cli.common import FiniteFloat, json_option, options_named
 from fabkit.cli.output import emit_json, emit_table
 
 config_option = click.option(
@@ -66,23 +66,21 @@ def hw() -> None:
 @json_option
 def run(config_path, emulate, controller, duration, seed, mocap_loss, plant, as_json) -> None:
     """Run the curvature controller on the rig; report loop rate, latency and safety."""
-    from fabkit.control.hw.hil import HilAborted, HilFaults, run_hil
+    from fabkit.control.hw.hil import HilFaults, run_hil
     from fabkit.units import parse_quantity
 
     config, emulated = _rig(config_path, emulate)
-    faults = HilFaults(mocap_loss=mocap_loss)
-    try:
+    # an aborted run raises HilAborted; with --json its error object carries the report
+    with options_named({"natnet_emulator.loss": "--mocap-loss", "duration": "--duration"}):
         report = run_hil(
             config,
             duration_s=parse_quantity(duration, "s", parameter="--duration"),
             emulate=emulated,
             controller=controller,
-            faults=faults,
+            faults=HilFaults(mocap_loss=mocap_loss),
             seed=seed,
             plant=plant,
         ).to_dict()
-    except HilAborted:
-        raise  # with --json the error object carries the report (one object on stdout)
     if as_json:
         emit_json(report)
         return

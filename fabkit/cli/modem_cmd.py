@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from fabkit.cli.common import FiniteFloat, json_option
+from fabkit.cli.common import FiniteFloat, json_option, options_named
 from fabkit.cli.output import emit_json, emit_table
 
 
@@ -31,7 +31,8 @@ def encode(thrust, frequency, pitch, yaw, video, out, rate, force, as_json) -> N
     freq = int(frequency) if frequency.isdigit() else frequency
     command = Command(thrust=thrust, frequency=freq, pitch=pitch, yaw=yaw, video=video)
     word = encode_word(command)
-    write_wav(out, transmit([word], rate), rate, force=force)
+    with options_named({"sample_rate": "--rate"}):
+        write_wav(out, transmit([word], rate), rate, force=force)
     data = {"word": word, "word_hex": f"0x{word:04x}", "command": command.to_dict(), "out": out}
     if as_json:
         emit_json(data)
@@ -144,7 +145,8 @@ def range_cmd(preset, distances, bits, motor, seed, as_json) -> None:
     from fabkit.units import parse_quantity
 
     ranges = [parse_quantity(d, "m", parameter="--distances") for d in distances.split(",")]
-    points = bit_range_test(ranges, bits=bits, preset=preset, motor_on=motor, seed=seed)
+    with options_named({"channel.distance_m": "--distances"}):
+        points = bit_range_test(ranges, bits=bits, preset=preset, motor_on=motor, seed=seed)
     rows = [
         {
             "distance_m": p.distance_m,

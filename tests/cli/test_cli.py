@@ -344,3 +344,18 @@ def test_debug_is_read_wherever_it_is_typed(args, expected):
     from fabkit.cli.main import debug_first
 
     assert debug_first(args) == expected
+
+
+@pytest.mark.parametrize(
+    ("args", "option", "internal"),
+    [
+        (["arm", "show", "--segments", "0"], "--segments", "arm.segment_count = 0"),
+        (["analyze", "fem", "ribbed", "--elements", "0"], "--elements", "fem.elements = 0"),
+        (["modem", "range", "--distances", "0.01"], "--distances", "channel.distance_m = 0.01"),
+    ],
+)
+def test_errors_name_the_option_that_set_the_parameter(runner, args, option, internal):
+    bad = runner.invoke(cli, [*args, "--json"])
+    assert bad.exit_code == 2
+    err = json.loads(bad.stdout)["error"]
+    assert err["parameter"] == option and err["message"].startswith(f"{option}: {internal}")
