@@ -176,8 +176,8 @@ def sha256_hex(data: bytes) -> str:
 
 def _refuse_existing(path: Path) -> None:
     raise ExportError(
-        f"{path} exists; pass force=True (CLI: --force) to overwrite",
-        hint="choose another output directory or pass --force",
+        f"{path} exists; pass --force to overwrite it (force=True in the library)",
+        hint="choose another output name, or pass --force",
     )
 
 

@@ -214,7 +214,7 @@ def test_write_atomic_refuses_then_forces(tmp_path: Path) -> None:
     path = tmp_path / "sub" / "dir" / "out.bin"
     meshio.write_atomic(path, b"first")
     assert path.read_bytes() == b"first"
-    with pytest.raises(ExportError, match="exists; pass force=True"):
+    with pytest.raises(ExportError, match="exists; pass --force to overwrite it"):
         meshio.write_atomic(path, b"second")
     assert path.read_bytes() == b"first"
     meshio.write_atomic(path, b"second", force=True)
