@@ -162,8 +162,16 @@ def relay_test(
     e = z - depth_ref
     up = np.nonzero((e[:-1] < 0) & (e[1:] >= 0))[0]
     if len(up) < RELAY_SKIP_PERIODS + 2:
+        need = RELAY_SKIP_PERIODS + 2
+        so_far = (
+            f"; at the {np.mean(np.diff(t[up])):.3g} s period seen, about "
+            f"{t[up[0]] + need * np.mean(np.diff(t[up])):.0f} s"
+            if len(up) >= 2
+            else ""
+        )
         raise ValidationError(
-            f"relay test: {len(up)} oscillation periods in {duration_s:g} s; run it longer",
+            f"duration_s = {duration_s:g} s: the relay test saw {len(up)} oscillation periods, "
+            f"needs {need} (the first {RELAY_SKIP_PERIODS} settle){so_far}; run it longer",
             parameter="duration_s",
             value=duration_s,
         )

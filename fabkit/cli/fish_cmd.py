@@ -6,7 +6,7 @@ import math
 
 import click
 
-from fabkit.cli.common import FiniteFloat, json_option
+from fabkit.cli.common import FiniteFloat, json_option, options_named
 from fabkit.cli.output import emit_json, emit_table
 
 FREQUENCIES = ("low", "medium", "high")
@@ -319,9 +319,10 @@ def depth(steps, baseline, relay_duration, plot_path, force, as_json) -> None:
     """Tune the BCU depth PID on two relay tests and run the 4.10 depth steps."""
     from fabkit.control.fish.buoyancy import depth_experiment
 
-    trace, relays = depth_experiment(
-        _steps(steps), baseline_m=baseline, relay_duration_s=relay_duration
-    )
+    with options_named({"duration_s": "--relay-duration", "steps": "--steps"}):
+        trace, relays = depth_experiment(
+            _steps(steps), baseline_m=baseline, relay_duration_s=relay_duration
+        )
     data = trace.to_dict()
     data["relay_tests"] = [
         {

@@ -83,6 +83,23 @@ def test_bad_input_is_one_line():
     assert r.exit_code == 2 and "error:" in r.output
 
 
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (
+            ["--steps", "2.2", "--relay-duration", "5"],
+            r"--relay-duration: duration_s = 5 s: .* needs 3",
+        ),
+        (["--steps", ","], r"--steps: need at least one depth step"),
+    ],
+)
+def test_depth_errors_name_their_option(args, message):
+    import re
+
+    r = CliRunner().invoke(main, ["fish", "depth", *args])
+    assert r.exit_code == 2 and re.search(message, r.output), r.output
+
+
 def test_depth_steps(tmp_path):
     r = run("fish", "depth", "--steps", "2.2", "--relay-duration", "40", "--json")
     assert r.exit_code == 0, r.output
