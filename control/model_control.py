@@ -284,7 +284,11 @@ def run_tracking(plant: Plant, controller, ref: Reference, duration_s: float, dt
     hold), for ``duration_s`` from the plant's current state (its time taken as 0)."""
     steps = round(duration_s / dt)
     if steps < 1:
-        raise ValidationError(f"duration_s = {duration_s}: shorter than dt", parameter="dt")
+        raise ValidationError(
+            f"duration_s = {duration_s:g} s: shorter than one control period dt = {dt:g} s",
+            parameter="duration_s",
+            value=duration_s,
+        )
     n = len(plant.q())
     t = dt * np.arange(steps + 1)
     qs, qrs, taus = np.zeros((steps + 1, n)), np.zeros((steps + 1, n)), np.zeros((steps, n))

@@ -31,6 +31,18 @@ class ParamSpec:
     choices: tuple[str, ...] | None = None
 
 
+def _check_material(label: str, value: str) -> None:
+    """A ``material`` / ``*_material`` field names a material of the database."""
+    from fabkit.materials import get_material
+
+    try:
+        get_material(value)
+    except ValidationError as exc:
+        raise ValidationError(
+            f"{label} = {value!r}: {exc}", parameter=label, value=value, hint=exc.hint
+        ) from None
+
+
 def param(
     default: Any,
     unit: str = "",
@@ -95,6 +107,8 @@ class Params:
         if spec.kind is str:
             if not isinstance(value, str):
                 raise ValidationError(f"{label} = {value!r}: must be text", parameter=label)
+            if name == "material" or name.endswith("_material"):
+                _check_material(label, value)
             return value
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ValidationError(

@@ -64,3 +64,14 @@ def test_describe_lists_fields():
     rows = Demo.describe()
     assert [r["name"] for r in rows] == ["length", "count", "pitch", "mode"]
     assert rows[0]["unit"] == "mm" and rows[0]["min"] == 1.0
+
+
+def test_a_material_field_names_a_known_material():
+    from fabkit.actuators.ribbed import RibbedParams
+
+    with pytest.raises(ValidationError, match=r"ribbed.body_material = 'ecoflx-00-30': unknown"):
+        RibbedParams(body_material="ecoflx-00-30")
+    with pytest.raises(ValidationError) as err:
+        RibbedParams(body_material="foo")
+    assert err.value.parameter == "ribbed.body_material"
+    assert RibbedParams(body_material="Dragon Skin 10").body_material == "Dragon Skin 10"
