@@ -11,20 +11,31 @@ from fabkit.errors import ValidationError
 
 
 class FiniteFloat(click.ParamType):
-    """A finite number, optionally in ``[lo, hi]`` (click's FloatRange lets NaN through)."""
+    """A finite number, optionally in ``[lo, hi]`` (click's FloatRange lets NaN through); with
+    ``unit`` a value may carry a unit of its kind (``10m``, ``1km``), converted to ``unit``."""
 
     name = "number"
 
-    def __init__(self, lo: float | None = None, hi: float | None = None) -> None:
-        self.lo, self.hi = lo, hi
+    def __init__(
+        self, lo: float | None = None, hi: float | None = None, unit: str | None = None
+    ) -> None:
+        self.lo, self.hi, self.unit = lo, hi, unit
 
     def convert(self, value, param, ctx):
         import math
 
-        try:
-            number = float(value)
-        except (TypeError, ValueError):
-            self.fail(f"{value!r} is not a number", param, ctx)
+        if self.unit is not None and isinstance(value, str):
+            from fabkit.units import parse_quantity
+
+            try:
+                number = parse_quantity(value, self.unit, parameter=value)
+            except ValidationError as exc:
+                self.fail(str(exc).partition(": ")[2] or str(exc), param, ctx)
+        else:
+            try:
+                number = float(value)
+            except (TypeError, ValueError):
+                self.fail(f"{value!r} is not a number", param, ctx)
         if not math.isfinite(number):
             self.fail(f"{value!r}: must be a finite number", param, ctx)
         if (self.lo is not None and number < self.lo) or (self.hi is not None and number > self.hi):

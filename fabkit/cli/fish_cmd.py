@@ -300,17 +300,17 @@ def _steps(text: str) -> list[float]:
 @click.option("--steps", required=True, help="Comma-separated depths, e.g. 2.2,2.4,2.0 (m).")
 @click.option(
     "--baseline",
-    type=FiniteFloat(lo=0.0, hi=50.0),
+    type=FiniteFloat(lo=0.0, hi=50.0, unit="m"),
     default=2.0,
     show_default=True,
-    help="Start depth below the surface, m.",
+    help="Start depth below the surface, m (units allowed: 2m, 150cm).",
 )
 @click.option(
     "--relay-duration",
-    type=FiniteFloat(lo=1.0, hi=3600.0),
+    type=FiniteFloat(lo=1.0, hi=3600.0, unit="s"),
     default=120.0,
     show_default=True,
-    help="Length of each of the two relay tuning tests, s.",
+    help="Length of each of the two relay tuning tests, s (units allowed: 2min).",
 )
 @click.option("--plot", "plot_path", type=click.Path(dir_okay=False), help="Write a PNG.")
 @click.option("--force", is_flag=True, help="Overwrite an existing plot.")

@@ -72,7 +72,11 @@ def decode(file, fixed_point, as_json) -> None:
     show_default=True,
 )
 @click.option(
-    "--distance", type=FiniteFloat(lo=0.01), default=10.0, show_default=True, help="Range, m."
+    "--distance",
+    type=FiniteFloat(lo=0.1, unit="m"),
+    default=10.0,
+    show_default=True,
+    help="Range, m (units allowed: 10m, 500cm).",
 )
 @click.option("--words", "count", type=click.IntRange(1, 100_000), default=250, show_default=True)
 @click.option(

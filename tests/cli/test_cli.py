@@ -1,6 +1,7 @@
 import dataclasses
 import json
 
+import click
 import numpy as np
 import pytest
 from click.testing import CliRunner
@@ -359,3 +360,15 @@ def test_errors_name_the_option_that_set_the_parameter(runner, args, option, int
     assert bad.exit_code == 2
     err = json.loads(bad.stdout)["error"]
     assert err["parameter"] == option and err["message"].startswith(f"{option}: {internal}")
+
+
+def test_a_finite_float_option_with_a_unit_takes_units():
+    from fabkit.cli.common import FiniteFloat
+
+    metres = FiniteFloat(lo=0.1, unit="m")
+    assert metres.convert("10m", None, None) == 10.0
+    assert metres.convert("250cm", None, None) == 2.5
+    assert metres.convert("3", None, None) == 3.0  # a bare number is in the option's unit
+    for bad, why in (("10kPa", "not a length"), ("1e999m", "finite"), ("5cm", r"\[0.1, inf\]")):
+        with pytest.raises(click.BadParameter, match=why):
+            metres.convert(bad, None, None)
