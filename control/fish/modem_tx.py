@@ -8,6 +8,7 @@ by a 200 ms inter-word guard, so one word takes 1.0 s (20 bit/s, one word per se
 from __future__ import annotations
 
 import io
+import logging
 import wave
 from collections.abc import Iterable, Sequence
 from os import PathLike
@@ -15,6 +16,8 @@ from os import PathLike
 import numpy as np
 
 from fabkit.errors import ValidationError
+
+log = logging.getLogger(__name__)
 
 __all__ = [
     "BIT_PERIOD_S",
@@ -133,12 +136,13 @@ def read_wav(path: str | PathLike[str]) -> tuple[np.ndarray, int]:
             width = handle.getsampwidth()
             channels = handle.getnchannels()
             rate = handle.getframerate()
-            frames = handle.readframes(handle.getnframes())
+            declared = handle.getnframes()
+            frames = handle.readframes(declared)
     except FileNotFoundError as exc:
         raise ValidationError(f"{path}: no such file", parameter="FILE", value=str(path)) from exc
     except (wave.Error, EOFError, OSError) as exc:
         raise ValidationError(
-            f"{path}: not a readable PCM WAV file ({exc})",
+            f"{path}: not a readable PCM WAV file ({str(exc) or type(exc).__name__})",
             parameter="FILE",
             value=str(path),
             hint="expected a mono 16-bit PCM WAV such as 'fabkit modem encode' writes",
@@ -148,6 +152,13 @@ def read_wav(path: str | PathLike[str]) -> tuple[np.ndarray, int]:
             f"{path}: {8 * width}-bit samples; only 16-bit PCM is supported",
             parameter="FILE",
             value=str(path),
+        )
+    if len(frames) < declared * width * channels:
+        log.warning(
+            "%s is truncated: its header declares %d frames, it holds %d",
+            path,
+            declared,
+            len(frames) // (width * channels),
         )
     usable = len(frames) // (2 * channels) * (2 * channels)
     pcm = np.frombuffer(frames[:usable], dtype="<i2").reshape(-1, channels)[:, 0]

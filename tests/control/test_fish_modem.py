@@ -86,6 +86,20 @@ def test_bad_wav_files_give_clear_errors(tmp_path):
         read_wav(eight)
     with pytest.raises(ValidationError, match="no such file"):
         read_wav(tmp_path / "missing.wav")
+    empty = tmp_path / "empty.wav"
+    empty.write_bytes(b"")
+    with pytest.raises(ValidationError, match=r"not a readable PCM WAV file \(EOFError\)"):
+        read_wav(empty)
+
+
+def test_a_truncated_wav_is_read_with_a_warning(tmp_path, caplog):
+    path = tmp_path / "cmd.wav"
+    write_wav(path, transmit([WORDS[2]], RATE), RATE)
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    with caplog.at_level("WARNING", logger="fabkit.control.fish.modem_tx"):
+        y, _ = read_wav(path)
+    assert "truncated" in caplog.text and 0 < len(y) < (len(data) - 44) // 2
 
 
 def test_goertzel_modes_agree_with_the_recurrence():
