@@ -147,7 +147,7 @@ def _parse_quantity(text: str | float | int, unit: str, *, parameter: str) -> fl
             f"{parameter} = {text!r}: unknown unit '{given}'", parameter=parameter, value=text
         )
     try:
-        return convert(number, given, unit)
+        converted = convert(number, given, unit)
     except ValidationError:
         kind = _UNITS[unit.lower()][0]
         if kind == "dimensionless":
@@ -159,6 +159,13 @@ def _parse_quantity(text: str | float | int, unit: str, *, parameter: str) -> fl
         raise ValidationError(
             f"{parameter} = {text!r}: {rule}", parameter=parameter, value=text
         ) from None
+    if not math.isfinite(converted):
+        raise ValidationError(
+            f"{parameter} = {text!r}: too large to be finite in {_spelled(unit)}",
+            parameter=parameter,
+            value=text,
+        )
+    return converted
 
 
 def mm_to_m(value):

@@ -74,9 +74,9 @@ def test_rad_per_s_is_an_angular_frequency():
     assert parse_quantity("2 Hz", "rad/s") == pytest.approx(4 * math.pi)
 
 
-@pytest.mark.parametrize("text", ["1e999mm", "-1e400", "1e309kPa"])
+@pytest.mark.parametrize("text", ["1e999mm", "-1e400", "1e309kPa", "1e308m"])
 def test_an_overflowing_number_is_refused_as_not_finite(text):
-    with pytest.raises(ValidationError, match=r"too large to be finite"):
+    with pytest.raises(ValidationError, match=r"too large to be finite"):  # typed or converted
         parse_quantity(text, "mm", parameter="--x")
 
 
