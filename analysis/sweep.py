@@ -29,6 +29,8 @@ log = logging.getLogger(__name__)
 
 ProgressCallback = Callable[[int, int], None]
 RESULTS_FILE = "results.sqlite"
+#: How long a sweep waits for its ``--scheduler`` to answer before it gives up.
+SCHEDULER_TIMEOUT_S = 10.0
 
 
 @dataclass(frozen=True)
@@ -246,7 +248,17 @@ def _dask(spec: SweepSpec, todo, scheduler: str) -> Iterator[PointResult]:
         raise FabkitError(
             "--scheduler needs Dask: pip install 'fabkit[dask]' (dask[distributed])"
         ) from exc
-    with Client(scheduler, timeout="10s") as client:
+    try:
+        client = Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT_S:g}s")
+    except (OSError, TimeoutError) as exc:  # nothing listening, or it never answered
+        raise ValidationError(
+            f"scheduler = {scheduler!r}: cannot connect to a Dask scheduler within "
+            f"{SCHEDULER_TIMEOUT_S:g} s ({exc})",
+            parameter="scheduler",
+            value=scheduler,
+            hint="start one with `dask scheduler` (and workers with `dask worker ADDRESS`)",
+        ) from exc
+    with client:
         futures = [
             client.submit(
                 evaluate_point,

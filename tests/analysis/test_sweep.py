@@ -208,6 +208,24 @@ def test_dask_local_cluster(tmp_path):
         assert store.count() == 4
 
 
+def test_an_unreachable_scheduler_is_named_and_leaves_nothing_to_resume(tmp_path, monkeypatch):
+    pytest.importorskip("distributed")
+    import socket
+
+    import fabkit.analysis.sweep as sweep_module
+    from fabkit.errors import ValidationError
+
+    with socket.socket() as sock:  # a port nothing listens on
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    monkeypatch.setattr(sweep_module, "SCHEDULER_TIMEOUT_S", 1.0)
+    address = f"tcp://127.0.0.1:{port}"
+    with pytest.raises(ValidationError, match=r"scheduler = .*: cannot connect") as err:
+        run_sweep(small_spec(), tmp_path / "d", scheduler=address)
+    assert err.value.parameter == "scheduler" and err.value.value == address
+    assert not (tmp_path / "d" / "results.sqlite").exists()
+
+
 def test_example_spec_loads_and_validates():
     spec = load_sweep(EXAMPLES / "sweep_ribbed.toml")
     assert len(spec.validate()) == 27
