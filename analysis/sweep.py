@@ -149,7 +149,7 @@ def _discard_if_empty(path: Path) -> None:
     try:
         with ResultStore(path) as store:
             empty = not store.done_keys()
-    except FabkitError:
+    except (FabkitError, OSError):  # the original error is the one to report
         return
     if empty:
         for suffix in ("", "-wal", "-shm"):

@@ -271,7 +271,7 @@ def write_files(
         if target.is_dir():
             raise ExportError(f"cannot write {target}: a folder of that name is in the way")
     earlier = _read_index(root)
-    missing = _missing_dirs(root, targets.values())
+    missing = _missing_dirs(targets.values())
     staged: dict[str, Path] = {}
     try:
         for name, data in files.items():
@@ -288,6 +288,8 @@ def write_files(
         try:
             os.replace(tmp, targets[name])
         except OSError as exc:
+            for left in staged.values():
+                left.unlink(missing_ok=True)  # the ones not yet in place
             raise ExportError(f"cannot write {targets[name]}: {exc}") from exc
         hashes[name] = sha256_hex(files[name])
         log.debug("wrote %s (%d bytes)", targets[name], len(files[name]))
@@ -302,8 +304,8 @@ def write_files(
     return hashes
 
 
-def _missing_dirs(root: Path, targets) -> set[Path]:
-    """The folders (``root`` among them) that writing ``targets`` would create."""
+def _missing_dirs(targets) -> set[Path]:
+    """The folders (the package's own among them) that writing ``targets`` would create."""
     missing = set()
     for target in targets:
         folder = target.parent

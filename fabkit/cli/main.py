@@ -108,9 +108,7 @@ def _usage_json(exc: click.UsageError) -> str:
     import json
 
     param = getattr(exc, "param", None)
-    name = None
-    if param is not None:
-        name = (param.opts or [param.name])[0] if hasattr(param, "opts") else param.name
+    name = None if param is None else (param.opts or [param.name])[0]
     body = {"type": type(exc).__name__, "message": exc.format_message(), "hint": None}
     body["parameter"] = name
     return json.dumps({"error": body})
