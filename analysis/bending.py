@@ -563,9 +563,15 @@ def bending_curve(
     )
 
 
-def pressure_bound_pa(model: ChamberModel, dead_volume_m3: float, supply_m3: float) -> float:
-    """Upper bound on the pressure a supply can reach: the isothermal compression of the dead
-    air plus the unswollen chamber by the whole stroke (any chamber growth only lowers it)."""
+def pressure_bound_pa(
+    model: ChamberModel,
+    dead_volume_m3: float,
+    supply_m3: float,
+    p_atm_pa: float = P_ATM_PA,
+) -> float:
+    """Upper bound on the (gauge) pressure a supply can reach: the isothermal compression of
+    the dead air plus the unswollen chamber, from ``p_atm_pa``, by the whole stroke (any
+    chamber growth only lowers it)."""
     gas = dead_volume_m3 + model.chamber_volume_m3
     if supply_m3 >= dead_volume_m3:
         raise ValidationError(
@@ -574,4 +580,4 @@ def pressure_bound_pa(model: ChamberModel, dead_volume_m3: float, supply_m3: flo
             parameter="stroke_volume_m3",
             value=supply_m3,
         )
-    return P_ATM_PA * (gas / (gas - supply_m3) - 1.0)
+    return p_atm_pa * (gas / (gas - supply_m3) - 1.0)

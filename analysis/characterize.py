@@ -207,7 +207,9 @@ def characterize(
     (or the stroke) in ``points`` samples; given volumes beyond the limit are dropped."""
     supply = supply if supply is not None else Supply()
     model = chamber_model(actuator, side)
-    p_bound = pressure_bound_pa(model, supply.dead_volume_m3, supply.stroke_volume_m3)
+    p_bound = pressure_bound_pa(
+        model, supply.dead_volume_m3, supply.stroke_volume_m3, supply.p_atm_pa
+    )
     curve = bending_curve(model, p_bound, max_angle_rad=max_angle_rad)
     v_free_max, stop_free = _limit_volume(curve, curve.chamber_volume_m3, supply)
     # the blocked tip never reaches max_angle; its own walls limit it, at a higher fill

@@ -105,6 +105,14 @@ class BeamModel:
         """Series bending stiffness ``L / sum(l_e / EI_e)`` (uniform-moment equivalent)."""
         return float(self.elements / np.sum(1.0 / self.EI_Nm2))
 
+    @property
+    def moment_compliance_rad_per_Nm(self) -> float:
+        """Small-deflection tip angle per unit pressure moment: ``sum(l_e / EI_e)`` over the
+        elements the moment acts on (the whole beam for a tip moment: ``L / EI``)."""
+        first, stop = (0, self.elements) if self.moment_elements is None else self.moment_elements
+        le = self.length_m / self.elements
+        return float(np.sum(le / self.EI_Nm2[first:stop]))
+
     @classmethod
     def uniform(
         cls,
@@ -187,12 +195,15 @@ class FemResult:
     blocking_force_N: np.ndarray | None
     settings: FemSettings
     source: str
+    #: ``sum(l_e / EI_e)`` over the span the moment acts on (:class:`BeamModel`).
+    moment_compliance_rad_per_Nm: float = float("nan")
     info: dict[str, Any] = field(default_factory=dict)
 
     @property
     def linear_angle_rad(self) -> np.ndarray:
-        """Small-deflection reference ``M L / EI`` (ignores gravity and payload)."""
-        return self.moment_Nm * self.length_m / self.bending_stiffness_Nm2
+        """Small-deflection reference ``M sum(l_e / EI_e)`` over the moment's span (``M L /
+        EI`` for a tip moment; ignores gravity and payload)."""
+        return self.moment_Nm * self.moment_compliance_rad_per_Nm
 
     def to_dict(self) -> dict[str, Any]:
         out = {
@@ -412,7 +423,8 @@ def bend(
     blocking: bool = False,
     moments_Nm: np.ndarray | None = None,
 ) -> FemResult:
-    """Static tip angle (and blocking force) for each pressure, ``M = G p`` at the tip.
+    """Static tip angle (and blocking force) for each pressure, ``M = G p`` over the chamber
+    span (``beam.moment_elements``; the whole beam, a tip moment, when it is ``None``).
 
     ``moments_Nm`` overrides the pressure law (for tests against analytic moments)."""
     settings = settings if settings is not None else FemSettings()
@@ -445,6 +457,7 @@ def bend(
         blocking_force_N=forces if blocking else None,
         settings=settings,
         source=beam.source,
+        moment_compliance_rad_per_Nm=beam.moment_compliance_rad_per_Nm,
     )
 
 

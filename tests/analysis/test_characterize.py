@@ -118,6 +118,21 @@ def test_given_volumes_are_kept_and_truncated():
         Supply(dead_volume_m3=1e-5, stroke_volume_m3=2e-5)
 
 
+@pytest.mark.parametrize("p_atm", [0.8e5, 1.2e5, 1e6])
+def test_the_fill_is_bounded_at_the_supplys_own_ambient_pressure(p_atm):
+    """Isothermal compression from p_atm: the bound scales with it, and the fill ends at the
+    stroke or the segment's own limit, never at a bound taken at sea level."""
+    act = _actuator("ribbed")
+    supply = Supply(dead_volume_m3=1e-3, stroke_volume_m3=1e-4, p_atm_pa=p_atm)
+    r = characterize(act, supply=supply)
+    chamber = float(r.model.chamber_volume_m3)
+    gas = supply.dead_volume_m3 + chamber
+    bound = p_atm * (gas / (gas - supply.stroke_volume_m3) - 1.0)
+    assert r.info["pressure_bound_pa"] == pytest.approx(bound, rel=1e-12)
+    assert r.stopped in ("stroke", "strain_limit", "max_angle")
+    assert r.pressure_pa[-1] <= bound
+
+
 def test_one_characterization_is_fast():
     act = _actuator("pleated")
     t = time.perf_counter()

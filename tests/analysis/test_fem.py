@@ -134,6 +134,8 @@ def test_pascal_pressures_solve_and_scale_linearly(name):
             np.testing.assert_allclose(
                 r.blocking_force_N, r.blocking_force_N[-1] * scale, rtol=2e-3
             )
+        else:  # the small-deflection reference integrates 1/EI over the moment's span only
+            np.testing.assert_allclose(r.angle_rad, r.linear_angle_rad, rtol=1e-3)
 
 
 def test_parse_pressure_range():
