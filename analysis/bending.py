@@ -500,11 +500,21 @@ def bending_curve(
         raise ValidationError(
             f"p_max_pa = {p_max_pa}: must be finite and > 0", parameter="p_max_pa", value=p_max_pa
         )
-    if not max_angle_rad > 0:
+    if not max_angle_rad > 0:  # inf: no angle limit
         raise ValidationError(
             f"max_angle_rad = {max_angle_rad}: must be > 0",
             parameter="max_angle_rad",
             value=max_angle_rad,
+        )
+    if max_strain is not None and not (math.isfinite(max_strain) and max_strain > 0):
+        raise ValidationError(
+            f"max_strain = {max_strain}: must be a finite engineering strain > 0",
+            parameter="max_strain",
+            value=max_strain,
+        )
+    if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
+        raise ValidationError(
+            f"steps = {steps!r}: must be a whole number >= 1", parameter="steps", value=steps
         )
     lookup = strain_lookup(model.material)
     limit_strain = lookup.model.max_strain if max_strain is None else max_strain

@@ -30,6 +30,7 @@ the plate and rotate) and the plate's reaction is reported.
 from __future__ import annotations
 
 import logging
+import math
 import warnings
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -96,6 +97,38 @@ class BeamModel:
     #: ``None``: the whole beam (a tip moment).
     moment_elements: tuple[int, int] | None = None
 
+    def __post_init__(self) -> None:
+        _check_length(self.length_m)
+        n = np.asarray(self.EI_Nm2).size
+        if n < 1:
+            raise ValidationError("beam: needs at least one element", parameter="elements")
+        for name, positive in (
+            ("EI_Nm2", True),
+            ("EA_N", True),
+            ("GA_N", True),
+            ("mass_per_length_kg_m", False),
+            ("rotary_inertia_kg_m", False),
+        ):
+            values = np.asarray(getattr(self, name), float)
+            if values.shape != (n,):
+                raise ValidationError(
+                    f"beam.{name} has shape {values.shape}: expected ({n},), one per element",
+                    parameter=name,
+                )
+            if not np.all(np.isfinite(values)) or np.any(values <= 0 if positive else values < 0):
+                rule = "positive" if positive else "non-negative"
+                raise ValidationError(
+                    f"beam.{name}: every element needs a {rule} finite value", parameter=name
+                )
+            object.__setattr__(self, name, values)
+        if self.moment_elements is not None:
+            first, stop = self.moment_elements
+            if not 0 <= first < stop <= n:
+                raise ValidationError(
+                    f"beam.moment_elements = {self.moment_elements}: need 0 <= first < stop <= {n}",
+                    parameter="moment_elements",
+                )
+
     @property
     def elements(self) -> int:
         return int(self.EI_Nm2.size)
@@ -128,6 +161,21 @@ class BeamModel:
     ) -> BeamModel:
         """A prismatic beam; EA and GA default to :data:`RIGID_FACTOR` EI / L^2 (practically
         inextensible and shear-rigid: Euler-Bernoulli)."""
+        _check_length(length_m)
+        if isinstance(elements, bool) or not isinstance(elements, int | np.integer):
+            raise ValidationError(
+                f"elements = {elements!r}: must be a whole number", parameter="elements"
+            )
+        if elements < 1:
+            raise ValidationError(
+                f"elements = {elements}: must be at least 1", parameter="elements", value=elements
+            )
+        if np.ndim(EI_Nm2) != 0:
+            raise ValidationError(
+                "EI_Nm2: a uniform beam takes one value (build BeamModel itself for one per "
+                "element)",
+                parameter="EI_Nm2",
+            )
         rigid = RIGID_FACTOR * EI_Nm2 / length_m**2
         ones = np.ones(int(elements))
         return cls(
@@ -239,7 +287,12 @@ class StepResponse:
 
     @property
     def overshoot(self) -> float:
-        return float(self.angle_rad.max() / self.static_angle_rad - 1.0)
+        """Peak beyond the static angle, as a fraction of it, on the side the angle settles
+        to (0 for an unloaded beam, which stays at rest)."""
+        if self.static_angle_rad == 0.0:
+            return 0.0
+        side = math.copysign(1.0, self.static_angle_rad)
+        return float(np.max(side * self.angle_rad) / abs(self.static_angle_rad) - 1.0)
 
 
 # ---- model assembly ---------------------------------------------------------------------
@@ -406,6 +459,17 @@ def _solve_static(beam: BeamModel, settings: FemSettings, moment: float, blockin
     return pos, phi, force
 
 
+def _check_length(length_m: float) -> None:
+    if isinstance(length_m, bool) or not (
+        isinstance(length_m, int | float | np.number) and math.isfinite(length_m) and length_m > 0
+    ):
+        raise ValidationError(
+            f"beam length_m = {length_m!r}: must be finite and > 0",
+            parameter="length_m",
+            value=length_m,
+        )
+
+
 def _check_beam(beam: BeamModel) -> None:
     for name in ("EI_Nm2", "EA_N", "GA_N"):
         values = getattr(beam, name)
@@ -430,6 +494,11 @@ def bend(
     settings = settings if settings is not None else FemSettings()
     _check_beam(beam)
     pressures = np.atleast_1d(np.asarray(pressures_pa, float))
+    if pressures.ndim != 1:
+        raise ValidationError(
+            f"pressures_pa has shape {pressures.shape}: expected a list of pressures",
+            parameter="pressures_pa",
+        )
     moments = (
         beam.actuation_gain_Nm_per_Pa * pressures
         if moments_Nm is None
@@ -475,12 +544,23 @@ def step_response(
     _check_beam(beam)
     if not np.any(beam.mass_per_length_kg_m > 0) and settings.payload_kg == 0:
         raise ValidationError("a step response needs mass", parameter="mass_per_length_kg_m")
-    if not duration_s > 0 or steps < 1:
+    if not (math.isfinite(duration_s) and duration_s > 0):
         raise ValidationError(
-            f"duration_s = {duration_s}, steps = {steps}: need positive values",
+            f"duration_s = {duration_s}: must be finite and > 0",
             parameter="duration_s",
             value=duration_s,
         )
+    if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
+        raise ValidationError(
+            f"steps = {steps!r}: must be a whole number >= 1", parameter="steps", value=steps
+        )
+    if np.ndim(moment_Nm) != 0 or not math.isfinite(float(moment_Nm)):
+        raise ValidationError(
+            f"moment_Nm = {moment_Nm!r}: one finite moment (N m) per step response",
+            parameter="moment_Nm",
+            value=moment_Nm,
+        )
+    moment_Nm = float(moment_Nm)
     _, static_angle, _ = _solve_static(beam, settings, moment_Nm, False)
     model = _Model(beam, settings, moment_Nm, False)
     from exudyn import itemInterface as ei

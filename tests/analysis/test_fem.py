@@ -157,3 +157,33 @@ def test_cli_json_reports_stiffness_moments_angles_and_forces():
     assert data["bending_stiffness_Nm2"] > 0
     assert [p["pressure_pa"] for p in data["points"]] == pytest.approx([0, 1e4, 2e4])
     assert all({"moment_Nm", "angle_rad", "blocking_force_N"} <= set(p) for p in data["points"])
+
+
+@pytest.mark.parametrize(
+    ("build", "match"),
+    [
+        (lambda: BeamModel.uniform(0.0, EI, elements=4), r"length_m = 0\.0: must be finite"),
+        (lambda: BeamModel.uniform(-L, EI, elements=4), "length_m"),
+        (lambda: BeamModel.uniform(L, EI, elements=0), "elements = 0: must be at least 1"),
+        (lambda: BeamModel.uniform(L, EI, elements=2.5), "whole number"),
+        (lambda: BeamModel.uniform(L, EI, elements=4, mass_per_length_kg_m=-1.0), "non-negative"),
+        (lambda: BeamModel.uniform(L, np.array([1.0, 2.0]), elements=3), "one value"),
+        (lambda: bend(beam(), [[1e3, 2e3]]), r"pressures_pa has shape \(1, 2\)"),
+        (lambda: step_response(beam(mass_per_length_kg_m=0.1), 1e-4, duration_s=np.inf), "finite"),
+        (lambda: step_response(beam(mass_per_length_kg_m=0.1), 1e-4, steps=2.5), "whole number"),
+        (lambda: step_response(beam(mass_per_length_kg_m=0.1), [1e-4, 2e-4]), "one finite moment"),
+    ],
+)
+def test_bad_beams_and_loads_are_validation_errors(build, match):
+    """Each of these raised ZeroDivisionError, a numpy or Exudyn error, or ran on garbage."""
+    with pytest.raises(ValidationError, match=match):
+        build()
+
+
+def test_overshoot_is_measured_on_the_side_the_beam_settles_to():
+    b = beam(mass_per_length_kg_m=0.05, rotary_inertia_kg_m=1e-7)
+    m = 1e-2 * EI / L
+    up, down = step_response(b, m), step_response(b, -m)
+    assert up.overshoot == pytest.approx(down.overshoot, rel=1e-6, abs=1e-9)
+    assert -1e-3 < up.overshoot < 1.0  # heavily damped: it creeps up to the static angle
+    assert step_response(b, 0.0).overshoot == 0.0
