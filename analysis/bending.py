@@ -365,7 +365,20 @@ def chamber_model(actuator: Actuator, side: str = "agonist") -> ChamberModel:
     a_in = float(np.sum((arm**2 * flex + shear)[inside]))
     a_out = float(np.sum((arm**2 * flex + shear)[~inside]))
     area = sections.end_wall_area_m2(side)
-    gain = abs(sections.actuation_gain_Nm_per_Pa(side))
+    signed = sections.actuation_gain_Nm_per_Pa(side)
+    # the agonist bends the tip toward the bending direction (a positive gain), the antagonist
+    # away from it; a chamber that would bend its segment the other way is not modelled here
+    gain = signed if side == "agonist" else -signed
+    if not gain > 0:
+        raise ValidationError(
+            f"{actuator.morphology} {side}: its pressure moment is {signed:.3g} N m/Pa, which "
+            f"bends the segment {'away from' if side == 'agonist' else 'toward'} the bending "
+            "direction: the chambers' volume centroid lies on the wrong side of the neutral axis "
+            "(with few pleats the centre channel dominates)",
+            parameter="side",
+            value=side,
+            hint="more or larger chambers on the bending side, or a thinner constraint layer",
+        )
     return ChamberModel(
         morphology=actuator.morphology,
         side=side,

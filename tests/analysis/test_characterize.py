@@ -279,3 +279,19 @@ def test_cli_json_and_plot(tmp_path):
         cli, ["analyze", "characterize", "cylindrical", "--set", "channel_diameter=3.0"]
     )
     assert one.exit_code == 0 and "cylindrical" in one.output and not math.isnan(0.0)
+
+
+def test_a_chamber_that_bends_its_segment_backwards_is_refused_not_mirrored():
+    """One pleat: the full-length centre channel puts the chambers' volume centroid on the
+    constraint side of the neutral axis, so the pressure moment is negative. The model took
+    its magnitude and reported a forward bend (and a blocking force 6x the default's)."""
+    from fabkit.analysis.sections import section_properties
+
+    morph = get_morphology("pleated")
+    one = morph.build(morph.params_class(pleat_count=1))
+    assert section_properties(one).actuation_gain_Nm_per_Pa("agonist") < 0
+    with pytest.raises(ValidationError, match=r"pleated agonist: its pressure moment is -"):
+        characterize(one)
+    # both sides of a bidirectional segment keep their (opposite) signs
+    ribbed = _actuator("ribbed")
+    assert characterize(ribbed, side="antagonist").angle_rad[-1] > 0
