@@ -94,7 +94,12 @@ class Supply:
     def __post_init__(self) -> None:
         for name in ("dead_volume_m3", "stroke_volume_m3", "p_atm_pa"):
             v = getattr(self, name)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+            if not (
+                isinstance(v, int | float | np.number)
+                and not isinstance(v, bool)
+                and math.isfinite(v)
+                and v > 0
+            ):
                 raise ValidationError(
                     f"supply.{name} = {v!r}: must be finite and > 0",
                     parameter=f"supply.{name}",
@@ -217,7 +222,7 @@ def characterize(
     v_block_max, stop_block = _limit_volume(blocked, blocked.blocked_chamber_volume_m3, supply)
     v_max = min(v_free_max, v_block_max)
     if volumes_m3 is None:
-        if isinstance(points, bool) or not isinstance(points, int) or points < 2:
+        if isinstance(points, bool) or not isinstance(points, int | np.integer) or points < 2:
             raise ValidationError(
                 f"points = {points!r}: need an integer >= 2", parameter="points", value=points
             )

@@ -603,6 +603,6 @@ def analyze_fem(
     from fabkit.analysis.sections import DEFAULT_STATIONS, section_properties
 
     settings = settings if settings is not None else FemSettings()
-    sections = section_properties(actuator, stations or DEFAULT_STATIONS)
+    sections = section_properties(actuator, DEFAULT_STATIONS if stations is None else stations)
     beam = BeamModel.from_sections(sections, settings.elements, side)
     return bend(beam, pressures_pa, settings, blocking=blocking)

@@ -209,7 +209,7 @@ def _modulus(material: str, part: str) -> float:
 def section_properties(actuator: Actuator, stations: int = DEFAULT_STATIONS) -> SectionProperties:
     """Slice every part and chamber of ``actuator`` at ``stations`` bin midpoints along x and
     return the composite section properties (module docstring for the formulas)."""
-    if isinstance(stations, bool) or not isinstance(stations, int) or stations < 2:
+    if isinstance(stations, bool) or not isinstance(stations, int | np.integer) or stations < 2:
         raise ValidationError(
             f"stations = {stations!r}: need an integer of at least 2",
             parameter="stations",

@@ -295,3 +295,11 @@ def test_a_chamber_that_bends_its_segment_backwards_is_refused_not_mirrored():
     # both sides of a bidirectional segment keep their (opposite) signs
     ribbed = _actuator("ribbed")
     assert characterize(ribbed, side="antagonist").angle_rad[-1] > 0
+
+
+def test_numpy_numbers_are_numbers():
+    supply = Supply(dead_volume_m3=np.float32(1e-3), stroke_volume_m3=np.float64(1e-4))
+    r = characterize(_actuator("ribbed"), supply=supply, points=np.int64(10))
+    assert r.volume_m3.size == 10
+    with pytest.raises(ValidationError):
+        Supply(dead_volume_m3=True, stroke_volume_m3=1e-4)

@@ -187,3 +187,9 @@ def test_overshoot_is_measured_on_the_side_the_beam_settles_to():
     assert up.overshoot == pytest.approx(down.overshoot, rel=1e-6, abs=1e-9)
     assert -1e-3 < up.overshoot < 1.0  # heavily damped: it creeps up to the static angle
     assert step_response(b, 0.0).overshoot == 0.0
+
+
+def test_station_counts_are_checked_and_numpy_integers_count(ribbed):
+    with pytest.raises(ValidationError, match="stations = 0"):
+        analyze_fem(ribbed, [1e3], stations=0)  # it ran silently with the default 160
+    assert analyze_fem(ribbed, [1e3], stations=np.int64(40)).angle_rad[0] > 0
