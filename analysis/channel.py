@@ -200,6 +200,30 @@ def _positive(name: str, value: Any) -> np.ndarray:
     return arr
 
 
+def _broadcast(**arrays: np.ndarray) -> list[np.ndarray]:
+    """The arrays broadcast together; ValidationError naming their shapes when they do not."""
+    try:
+        return [a.copy() for a in np.broadcast_arrays(*arrays.values())]
+    except ValueError:
+        shapes = ", ".join(f"{k} {v.shape}" for k, v in arrays.items())
+        raise ValidationError(
+            f"{shapes}: channels must come one value each, or one value for all",
+            parameter=next(iter(arrays)),
+        ) from None
+
+
+def _atmosphere(p_atm_pa: float) -> float:
+    if not (isinstance(p_atm_pa, int | float | np.number) and math.isfinite(p_atm_pa)) or (
+        p_atm_pa <= 0
+    ):
+        raise ValidationError(
+            f"p_atm_pa = {p_atm_pa!r}: an absolute ambient pressure must be finite and > 0",
+            parameter="p_atm_pa",
+            value=p_atm_pa,
+        )
+    return float(p_atm_pa)
+
+
 def solve_geometry(diameter0_m: Any, wall0_m: Any, strain: Any) -> tuple[np.ndarray, np.ndarray]:
     """Closed-form solve step of Algorithm 3.1: ``(h, t)`` at mid-wall hoop strain ``strain``.
 
@@ -226,7 +250,7 @@ def limit_pressure(
     """
     h0 = _positive("diameter_m", diameter_m)
     t0 = _positive("wall_m", wall_m)
-    h0, t0 = np.broadcast_arrays(h0, t0)
+    h0, t0 = _broadcast(diameter_m=h0, wall_m=t0)
     d0 = h0 + t0
     r = t0 / d0
 
@@ -324,7 +348,8 @@ def deform_channels(
     h0 = _positive("diameter_m", diameter_m)
     t0 = _positive("wall_m", wall_m)
     p_max = _positive("p_max_pa", p_max_pa)
-    h0, t0, p_max = (a.copy() for a in np.broadcast_arrays(h0, t0, p_max))
+    h0, t0, p_max = _broadcast(diameter_m=h0, wall_m=t0, p_max_pa=p_max)
+    p_atm_pa = _atmosphere(p_atm_pa)
     m = h0.size
     pressures = _schedule(p_max, m, steps, increments)
     n = pressures.shape[1] - 1
@@ -430,6 +455,7 @@ def deform_channel_reference(
     h_bar = float(_positive("diameter_m", diameter_m)[0])
     t_bar = float(_positive("wall_m", wall_m)[0])
     p_max = float(_positive("p_max_pa", p_max_pa)[0])
+    p_atm_pa = _atmosphere(p_atm_pa)
     iterations = _iterations(iterations)
     schedule = _schedule(np.array([p_max]), 1, steps, increments)[0]
     p_star = _reference_limit_pressure(h_bar, t_bar, lookup)

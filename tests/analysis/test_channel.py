@@ -294,3 +294,16 @@ def test_cli_bad_value_is_one_line():
     assert result.exit_code == 2
     # the option and the text the user gave, not the library's SI name and value
     assert "error: --diameter = '-2.8mm': must be > 0" in result.output
+
+
+def test_channels_that_do_not_pair_up_and_a_bad_atmosphere_are_named():
+    lookup = strain_lookup("ecoflex-00-30")
+    with pytest.raises(ValidationError, match=r"diameter_m \(2,\), wall_m \(3,\)"):
+        deform_channels([1e-3, 2e-3], [1e-3, 2e-3, 3e-3], lookup, 1e4)
+    with pytest.raises(ValidationError, match=r"diameter_m \(2,\), wall_m \(3,\)"):
+        limit_pressure([1e-3, 2e-3], [1e-3, 2e-3, 3e-3], lookup)
+    for p_atm in (float("nan"), -1.0, 0.0):
+        with pytest.raises(ValidationError, match="p_atm_pa"):
+            deform_channels(1e-3, 1e-3, lookup, 1e4, p_atm_pa=p_atm)
+        with pytest.raises(ValidationError, match="p_atm_pa"):
+            deform_channel_reference(1e-3, 1e-3, lookup, 1e4, p_atm_pa=p_atm)
