@@ -200,6 +200,17 @@ def _positive(name: str, value: float) -> None:
         raise ValidationError(f"{name} = {value}: must be finite and > 0", parameter=name)
 
 
+def _finite(**coefficients: float) -> None:
+    """Every coefficient a finite number (a fit's higher terms may be negative or zero)."""
+    for name, value in coefficients.items():
+        if isinstance(value, bool) or not (
+            isinstance(value, int | float | np.number) and math.isfinite(value)
+        ):
+            raise ValidationError(
+                f"{name} = {value!r}: must be a finite number", parameter=name, value=value
+            )
+
+
 @dataclass(frozen=True)
 class NeoHookean(_InvariantModel):
     """Neo-Hookean solid, ``W = mu/2 (I1 - 3)``; ``mu`` in Pa."""
@@ -234,6 +245,7 @@ class MooneyRivlin(_InvariantModel):
     name: str = field(default="mooney-rivlin", init=False)
 
     def __post_init__(self) -> None:
+        _finite(C10=self.c10, C01=self.c01)
         _positive("C10 + C01", self.c10 + self.c01)
 
     @property
@@ -259,6 +271,7 @@ class Yeoh(_InvariantModel):
     name: str = field(default="yeoh", init=False)
 
     def __post_init__(self) -> None:
+        _finite(C10=self.c10, C20=self.c20, C30=self.c30)
         _positive("C10", self.c10)
 
     @property
@@ -288,6 +301,8 @@ class Ogden(HyperelasticModel):
                 f"Ogden needs as many mu_p as alpha_p (got {len(self.mu)} and {len(self.alpha)})",
                 parameter="alpha",
             )
+        _finite(**{f"mu_{i + 1}": m for i, m in enumerate(self.mu)})
+        _finite(**{f"alpha_{i + 1}": a for i, a in enumerate(self.alpha)})
         if any(a == 0 for a in self.alpha):
             raise ValidationError("Ogden alpha_p must be non-zero", parameter="alpha")
         _positive("sum(mu_p alpha_p)/2", self.shear_modulus_pa)

@@ -224,3 +224,19 @@ def test_materials_plot_command(tmp_path):
     again = runner.invoke(plot, ["dragon-skin-30", "--out", str(out)])
     assert again.exit_code != 0
     assert runner.invoke(plot, ["dragon-skin-30", "--out", str(out), "--force"]).exit_code == 0
+
+
+@pytest.mark.parametrize(
+    ("make", "name"),
+    [
+        (lambda: Yeoh(1e4, float("nan")), "C20"),
+        (lambda: Yeoh(1e4, 0.0, float("inf")), "C30"),
+        (lambda: MooneyRivlin(1e4, float("nan")), "C01"),
+        (lambda: Ogden((1e4,), (float("inf"),)), "alpha_1"),
+        (lambda: Ogden((float("nan"), 1e4), (2.0, 3.0)), "mu_1"),
+    ],
+)
+def test_every_coefficient_is_finite(make, name):
+    """Only the small-strain modulus was checked, so a NaN higher term gave NaN stresses."""
+    with pytest.raises(ValidationError, match=rf"{name} = .*: must be a finite number"):
+        make()
