@@ -97,6 +97,15 @@ class SegmentImpedance:
         return out
 
 
+def _finite_scalar(value: object) -> bool:
+    """A real finite number (not a bool, an array or text)."""
+    return (
+        not isinstance(value, bool)
+        and isinstance(value, int | float | np.number)
+        and bool(np.isfinite(value))
+    )
+
+
 def distributed_impedance(
     spring_density: float, damper_density: float, half_thickness: float
 ) -> tuple[float, float]:
@@ -106,8 +115,10 @@ def distributed_impedance(
         ("damper_density", damper_density),
         ("half_thickness", half_thickness),
     ):
-        if not np.isfinite(value) or value < 0:
-            raise ValidationError(f"{name} = {value}: must be finite and >= 0", parameter=name)
+        if not _finite_scalar(value) or value < 0:
+            raise ValidationError(
+                f"{name} = {value!r}: must be a finite number >= 0", parameter=name, value=value
+            )
     cube = half_thickness**3
     return 2.0 / 3.0 * spring_density * cube, 2.0 / 3.0 * damper_density * cube
 
@@ -140,9 +151,9 @@ def segment_impedance(
     """k and d (eq. 6.16-6.17) of a generated segment, beside ``EI / L`` from its sections."""
     from fabkit.analysis.sections import section_properties
 
-    if not np.isfinite(damping_time_s) or damping_time_s < 0:
+    if not _finite_scalar(damping_time_s) or damping_time_s < 0:
         raise ValidationError(
-            f"damping_time_s = {damping_time_s}: must be finite and >= 0",
+            f"damping_time_s = {damping_time_s!r}: must be a finite number >= 0 (s)",
             parameter="damping_time_s",
             value=damping_time_s,
         )

@@ -90,3 +90,10 @@ def test_cli_json():
     assert data["stiffness_Nm_per_rad"] > 0
     assert data["damping_Nms_per_rad"] > 0
     assert set(data["actuation_gain_Nm_per_Pa"]) == {"agonist"}
+
+
+@pytest.mark.parametrize("bad", [None, "0.2", np.array([1.0, 2.0]), float("nan"), -1.0, True])
+def test_impedance_arguments_must_be_finite_numbers(bad):
+    """None or text raised numpy's TypeError, an array 'truth value is ambiguous'."""
+    with pytest.raises(ValidationError, match="must be a finite number >= 0"):
+        distributed_impedance(bad, 1.0, 1.0)
