@@ -410,10 +410,14 @@ class StrainLookup:
         for name in ("tensile_strength_pa", "elongation_at_break"):
             value = getattr(self, name)
             if value is not None:
+                _finite(**{name: value})
                 _positive(name, value)
-        if self.points < 100:
+        points = self.points
+        if isinstance(points, bool) or not isinstance(points, int | np.integer) or points < 100:
             raise ValidationError(
-                f"points = {self.points}: the table needs >= 100 points", parameter="points"
+                f"points = {points!r}: the table needs a whole number >= 100 of points",
+                parameter="points",
+                value=points,
             )
 
     @cached_property

@@ -240,3 +240,16 @@ def test_every_coefficient_is_finite(make, name):
     """Only the small-strain modulus was checked, so a NaN higher term gave NaN stresses."""
     with pytest.raises(ValidationError, match=rf"{name} = .*: must be a finite number"):
         make()
+
+
+@pytest.mark.parametrize(
+    ("kw", "name"),
+    [
+        ({"elongation_at_break": 1.0, "points": 100.0}, "points"),
+        ({"elongation_at_break": 1.0, "points": None}, "points"),
+        ({"elongation_at_break": "1"}, "elongation_at_break"),
+    ],
+)
+def test_strain_lookup_arguments_are_validated(kw, name):
+    with pytest.raises(ValidationError, match=rf"{name} = "):
+        StrainLookup(NeoHookean(1e4), **kw)
