@@ -71,7 +71,7 @@ def run(config_path, emulate, controller, duration, seed, mocap_loss, plant, as_
 
     config, emulated = _rig(config_path, emulate)
     # an aborted run raises HilAborted; with --json its error object carries the report
-    with options_named({"natnet_emulator.loss": "--mocap-loss", "duration": "--duration"}):
+    with options_named({"natnet_emulator.loss": "--mocap-loss"}):
         report = run_hil(
             config,
             duration_s=parse_quantity(duration, "s", parameter="--duration"),
