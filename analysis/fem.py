@@ -577,6 +577,11 @@ def step_response(
     ss = model.simulation_settings(settings)
     ss.timeIntegration.endTime = float(duration_s)
     ss.timeIntegration.numberOfSteps = int(steps)
+    # start from rest with zero accelerations: Exudyn's consistent initial accelerations kick a
+    # stiff beam the wrong way on the first step (a 0.1 m beam, EI 1e-3 N m^2, 1e-4 N m step:
+    # -0.034 rad against +0.010 static at 200 steps; max error against a 20000-step run 0.034
+    # rad with them, 2.4e-4 rad without, 3.5e-4 against 2.2e-5 at 2000 steps)
+    ss.timeIntegration.generalizedAlpha.computeInitialAccelerations = False
     ss.solution.sensors.writePeriod = float(duration_s) / steps
     ok = _run(model, model.exu.SolveDynamic, ss, "dynamic solve")
     if not ok:

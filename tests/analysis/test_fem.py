@@ -193,3 +193,16 @@ def test_station_counts_are_checked_and_numpy_integers_count(ribbed):
     with pytest.raises(ValidationError, match="stations = 0"):
         analyze_fem(ribbed, [1e3], stations=0)  # it ran silently with the default 160
     assert analyze_fem(ribbed, [1e3], stations=np.int64(40)).angle_rad[0] > 0
+
+
+def test_a_coarse_step_response_follows_the_fine_one():
+    """Exudyn's consistent initial accelerations kicked the tip the wrong way on the first
+    step (-0.034 rad against +0.010 static at 200 steps); from rest it stays on the fine path."""
+    b = BeamModel.uniform(
+        0.1, 1e-3, elements=8, mass_per_length_kg_m=0.05, rotary_inertia_kg_m=1e-7
+    )
+    fine = step_response(b, 1e-4, steps=20000)
+    coarse = step_response(b, 1e-4, steps=200)
+    on_fine = np.interp(coarse.time_s, fine.time_s, fine.angle_rad)
+    assert np.max(np.abs(coarse.angle_rad - on_fine)) < 0.05 * fine.static_angle_rad
+    assert coarse.angle_rad.min() > -0.01 * fine.static_angle_rad
