@@ -66,7 +66,10 @@ pocket walls lie mostly normal to the axis (they carry no bending stress in a se
   Algorithm 3.1 is the thick tube's thin-wall limit (tested) and stays the thesis' channel
   model of ``fabkit analyze channel``. For the cylindrical segment the tube is the round
   channel itself; for the ribbed slots and the pleat pockets it is the equivalent tube (see
-  ``_TUBES``).
+  ``_TUBES``). The finger is its pleated section's pockets; the fish tail is the first (the
+  largest) of its hollow sections under its skin, a tube for the whole tapering cavity (as
+  ``control.fish.model`` takes its compliance): the thesis characterizes neither, so their
+  curves are this model's extrapolation, not a reproduction.
 - *bending*: the agonist side lengthens as the segment bends. Virtual work fixes this part: the
   fluid work ``p dV`` that goes into bending equals ``M d(theta)``, so ``dV = (M/p) d(theta)``
   (``= G d(theta)`` with the current gain ``G = A_end e``); it is integrated so that the
@@ -311,18 +314,35 @@ def _pleated_tube(p) -> _Tube:
     return _Tube(d, wall, p.body_material, False, p.channel_width, how)
 
 
+def _finger_tube(p) -> _Tube:
+    # The finger's pleated section is a pleated segment (FingerParams.pleated_params).
+    return _pleated_tube(p.pleated_params())
+
+
+def _fish_tail_tube(p) -> _Tube:
+    # A tail cavity is a stack of hollow sections along x (channel_thickness thick), each
+    # spanning the body's section less the skin; the first (largest) section sets the tube, as
+    # control.fish.model does for the chamber compliance. The skin carries the hoop tension.
+    ey, _ = p.section_extent(p.front_wall + p.channel_thickness)  # (y, z): y is the bend
+    d = hydraulic_diameter(p.channel_thickness, ey)
+    how = f"section {p.channel_thickness:g} x {ey:.3g} mm (D_h {d:.3g} mm), skin {p.skin:g} mm"
+    return _Tube(d, p.skin, p.body_material, False, ey, how)
+
+
 #: Morphology -> equivalent-tube extractor (registry, STYLE.md item 9).
 _TUBES: dict[str, Callable[..., _Tube]] = {
     "ribbed": _ribbed_tube,
     "cylindrical": _cylindrical_tube,
     "pleated": _pleated_tube,
+    "finger": _finger_tube,
+    "fish_tail": _fish_tail_tube,
 }
 
 
 def chamber_model(actuator: Actuator, side: str = "agonist") -> ChamberModel:
-    """The :class:`ChamberModel` of ``side`` of a generated ribbed, cylindrical or pleated
-    segment: stiffness, gain and lever arm from its sliced sections, volume from its chamber
-    solids, tube from its parameters."""
+    """The :class:`ChamberModel` of ``side`` of a generated ribbed, cylindrical, pleated,
+    finger or fish-tail segment: stiffness, gain and lever arm from its sliced sections, volume
+    from its chamber solids, tube from its parameters."""
     tube_of = _TUBES.get(actuator.morphology)
     if tube_of is None:
         raise ValidationError(

@@ -22,6 +22,8 @@ from fabkit.cli.main import cli
 from fabkit.errors import ValidationError
 
 MORPHS = ("ribbed", "cylindrical", "pleated")
+#: The thesis characterizes the three above; the finger and the fish tail run the same model.
+EVERY = (*MORPHS, "finger", "fish_tail")
 
 
 def _actuator(name):
@@ -34,6 +36,11 @@ def results():
     return {name: characterize(_actuator(name)) for name in MORPHS}
 
 
+@pytest.fixture(scope="module")
+def every(results):
+    return {**results, **{name: characterize(_actuator(name)) for name in EVERY[3:]}}
+
+
 def _at(x_grid, y_grid, x):
     return float(np.interp(x, x_grid, y_grid))
 
@@ -43,9 +50,9 @@ def test_default_dead_volume_is_the_thesis_cylinder():
     assert pytest.approx(249.2, abs=0.1) == DEFAULT_DEAD_VOLUME_M3 * 1e6
 
 
-@pytest.mark.parametrize("name", MORPHS)
-def test_gas_law_holds_at_every_sample(results, name):
-    r = results[name]
+@pytest.mark.parametrize("name", EVERY)
+def test_gas_law_holds_at_every_sample(every, name):
+    r = every[name]
     from fabkit.analysis.bending import bending_curve
 
     curve = bending_curve(r.model, r.info["pressure_bound_pa"])  # the grid characterize used
@@ -57,9 +64,9 @@ def test_gas_law_holds_at_every_sample(results, name):
     np.testing.assert_allclose(lhs, rhs, rtol=1e-3)
 
 
-@pytest.mark.parametrize("name", MORPHS)
-def test_monotone_and_energy_is_eq_3_1(results, name):
-    r = results[name]
+@pytest.mark.parametrize("name", EVERY)
+def test_monotone_and_energy_is_eq_3_1(every, name):
+    r = every[name]
     for arr in (r.pressure_pa, r.angle_rad, r.energy_j, r.blocking_force_n, r.blocking_energy_j):
         assert np.all(np.diff(arr) > 0)
     assert r.energy_j[-1] == pytest.approx(np.trapezoid(r.pressure_pa, r.volume_m3))
