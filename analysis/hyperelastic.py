@@ -435,9 +435,18 @@ class StrainLookup:
         if falling.size:
             keep, reason = int(falling[0]) + 1, "instability"
         if keep < 2:
+            name = self.material or self.model.name
+            if reason == "rupture" and self.tensile_strength_pa is not None:
+                raise ValidationError(
+                    f"{name}: tensile_strength_pa = {self.tensile_strength_pa:g} is passed at "
+                    f"the first step of the table (stretch {lam[1]:.4g}): no strain lookup is "
+                    "possible below it",
+                    parameter="tensile_strength_pa",
+                    value=self.tensile_strength_pa,
+                )
             raise SolverError(
-                f"{self.material or self.model.name}: the {self.mode} stress curve does not rise "
-                "from the undeformed state; no strain lookup is possible"
+                f"{name}: the {self.mode} stress curve does not rise from the undeformed state; "
+                "no strain lookup is possible"
             )
         lam, stress = lam[:keep], stress[:keep]
         slope = np.gradient(stress, lam)

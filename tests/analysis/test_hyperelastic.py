@@ -253,3 +253,9 @@ def test_every_coefficient_is_finite(make, name):
 def test_strain_lookup_arguments_are_validated(kw, name):
     with pytest.raises(ValidationError, match=rf"{name} = "):
         StrainLookup(NeoHookean(1e4), **kw)
+
+
+def test_a_tensile_strength_passed_at_once_is_named():
+    """It said the stress curve 'does not rise from the undeformed state'."""
+    with pytest.raises(ValidationError, match=r"tensile_strength_pa = 1 is passed at the first"):
+        StrainLookup(NeoHookean(1e4), tensile_strength_pa=1.0)(0.5)
