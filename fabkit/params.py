@@ -106,7 +106,9 @@ class Params:
             return value
         if spec.kind is str:
             if not isinstance(value, str):
-                raise ValidationError(f"{label} = {value!r}: must be text", parameter=label)
+                raise ValidationError(
+                    f"{label} = {value!r}: must be text", parameter=label, value=value
+                )
             if name == "material" or name.endswith("_material"):
                 _check_material(label, value)
             return value
@@ -115,7 +117,9 @@ class Params:
                 f"{label} = {value!r}: must be a number{unit}", parameter=label, value=value
             )
         if not math.isfinite(float(value)):
-            raise ValidationError(f"{label} = {value}: must be finite", parameter=label)
+            raise ValidationError(
+                f"{label} = {value}: must be finite", parameter=label, value=value
+            )
         if spec.kind is int:
             if float(value) != int(value):
                 raise ValidationError(

@@ -75,3 +75,15 @@ def test_a_material_field_names_a_known_material():
         RibbedParams(body_material="foo")
     assert err.value.parameter == "ribbed.body_material"
     assert RibbedParams(body_material="Dragon Skin 10").body_material == "Dragon Skin 10"
+
+
+def test_non_finite_and_non_text_values_are_carried_on_the_error():
+    """The JSON error showed "value": null for these two rules."""
+    from fabkit.actuators.ribbed import RibbedParams
+
+    with pytest.raises(ValidationError) as err:
+        RibbedParams(length=float("inf"))
+    assert err.value.value == float("inf") and err.value.parameter == "ribbed.length"
+    with pytest.raises(ValidationError) as err:
+        RibbedParams(body_material=3)
+    assert err.value.value == 3
