@@ -126,6 +126,7 @@ from fabkit.analysis.sections import section_properties
 from fabkit.analysis.thick_tube import inflate_thick_tube
 from fabkit.errors import ValidationError
 from fabkit.materials import get_material
+from fabkit.params import whole_number
 from fabkit.units import mm3_to_m3, mm_to_m
 
 if TYPE_CHECKING:
@@ -545,10 +546,7 @@ def bending_curve(
             parameter="max_strain",
             value=max_strain,
         )
-    if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
-        raise ValidationError(
-            f"steps = {steps!r}: must be a whole number >= 1", parameter="steps", value=steps
-        )
+    steps = whole_number("steps", steps, 1)
     lookup = strain_lookup(model.material)
     limit_strain = lookup.model.max_strain if max_strain is None else max_strain
     # the rest gain over the rest stiffness is the smallest angle per pressure (the lumen only

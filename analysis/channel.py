@@ -53,6 +53,7 @@ import numpy as np
 
 from fabkit.analysis.hyperelastic import StrainLookup, strain_lookup
 from fabkit.errors import ValidationError
+from fabkit.params import whole_number
 from fabkit.units import m_to_mm
 
 __all__ = [
@@ -277,26 +278,13 @@ def limit_pressure(
 
 
 def _iterations(iterations: Any) -> int:
-    if (
-        isinstance(iterations, bool)
-        or not isinstance(iterations, int | np.integer)
-        or iterations < 1
-    ):
-        raise ValidationError(
-            f"iterations = {iterations!r}: must be an integer >= 1",
-            parameter="iterations",
-            value=iterations,
-        )
-    return int(iterations)
+    return whole_number("iterations", iterations, 1)
 
 
 def _schedule(p_max: np.ndarray, m: int, steps: int, increments: Any) -> np.ndarray:
     """Gauge pressures ``(m, n + 1)`` per step, starting at 0."""
     if increments is None:
-        if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
-            raise ValidationError(
-                f"steps = {steps!r}: must be an integer >= 1", parameter="steps", value=steps
-            )
+        steps = whole_number("steps", steps, 1)
         frac = np.arange(steps + 1, dtype=float) / steps
         return np.broadcast_to(p_max[:, None] * frac[None, :], (m, steps + 1)).copy()
     inc = np.asarray(increments, dtype=float)

@@ -47,6 +47,7 @@ from fabkit.analysis.bending import (
 )
 from fabkit.analysis.channel import P_ATM_PA
 from fabkit.errors import ValidationError
+from fabkit.params import whole_number
 from fabkit.units import mm_to_m
 
 if TYPE_CHECKING:
@@ -222,10 +223,7 @@ def characterize(
     v_block_max, stop_block = _limit_volume(blocked, blocked.blocked_chamber_volume_m3, supply)
     v_max = min(v_free_max, v_block_max)
     if volumes_m3 is None:
-        if isinstance(points, bool) or not isinstance(points, int | np.integer) or points < 2:
-            raise ValidationError(
-                f"points = {points!r}: need an integer >= 2", parameter="points", value=points
-            )
+        points = whole_number("points", points, 2)
         volumes = np.linspace(0.0, v_max, points)
     else:
         volumes = np.atleast_1d(np.asarray(volumes_m3, dtype=float))

@@ -40,7 +40,7 @@ import numpy as np
 
 from fabkit.analysis.impedance import DAMPING_TIME_S
 from fabkit.errors import SolverError, ValidationError
-from fabkit.params import Params, param
+from fabkit.params import Params, param, whole_number
 
 if TYPE_CHECKING:
     from fabkit.analysis.sections import SectionProperties
@@ -550,10 +550,7 @@ def step_response(
             parameter="duration_s",
             value=duration_s,
         )
-    if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
-        raise ValidationError(
-            f"steps = {steps!r}: must be a whole number >= 1", parameter="steps", value=steps
-        )
+    steps = whole_number("steps", steps, 1)
     if np.ndim(moment_Nm) != 0 or not math.isfinite(float(moment_Nm)):
         raise ValidationError(
             f"moment_Nm = {moment_Nm!r}: one finite moment (N m) per step response",

@@ -39,6 +39,7 @@ import numpy as np
 
 from fabkit.errors import SolverError, ValidationError
 from fabkit.materials import HyperelasticFit, Material, get_material
+from fabkit.params import whole_number
 
 __all__ = [
     "MEASURES",
@@ -412,13 +413,7 @@ class StrainLookup:
             if value is not None:
                 _finite(**{name: value})
                 _positive(name, value)
-        points = self.points
-        if isinstance(points, bool) or not isinstance(points, int | np.integer) or points < 100:
-            raise ValidationError(
-                f"points = {points!r}: the table needs a whole number >= 100 of points",
-                parameter="points",
-                value=points,
-            )
+        whole_number("points", self.points, 100)  # the table's resolution
 
     @cached_property
     def _table(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:

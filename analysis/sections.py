@@ -34,6 +34,7 @@ import numpy as np
 
 from fabkit.errors import ValidationError
 from fabkit.materials import get_material
+from fabkit.params import whole_number
 from fabkit.units import mm_to_m
 
 if TYPE_CHECKING:
@@ -209,12 +210,7 @@ def _modulus(material: str, part: str) -> float:
 def section_properties(actuator: Actuator, stations: int = DEFAULT_STATIONS) -> SectionProperties:
     """Slice every part and chamber of ``actuator`` at ``stations`` bin midpoints along x and
     return the composite section properties (module docstring for the formulas)."""
-    if isinstance(stations, bool) or not isinstance(stations, int | np.integer) or stations < 2:
-        raise ValidationError(
-            f"stations = {stations!r}: need an integer of at least 2",
-            parameter="stations",
-            value=stations,
-        )
+    stations = whole_number("stations", stations, 2)
     frame = _section_frame(actuator)
     x0, x1 = float(actuator.bounds[0][0]), float(actuator.bounds[1][0])
     length_mm = x1 - x0

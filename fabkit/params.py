@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar, Self
@@ -29,6 +30,18 @@ class ParamSpec:
     doc: str
     kind: type = float
     choices: tuple[str, ...] | None = None
+
+
+def whole_number(name: str, value: Any, minimum: int) -> int:
+    """``value`` as an int when it is a whole number (Python's or numpy's, not a bool) of at
+    least ``minimum``; else a ValidationError naming ``name``, the value and the rule."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
+        raise ValidationError(
+            f"{name} = {value!r}: must be a whole number >= {minimum}",
+            parameter=name,
+            value=value,
+        )
+    return int(value)
 
 
 def _check_material(label: str, value: str) -> None:

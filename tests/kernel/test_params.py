@@ -87,3 +87,14 @@ def test_non_finite_and_non_text_values_are_carried_on_the_error():
     with pytest.raises(ValidationError) as err:
         RibbedParams(body_material=3)
     assert err.value.value == 3
+
+
+def test_whole_number_takes_python_and_numpy_integers_only():
+    import numpy as np
+
+    from fabkit.params import whole_number
+
+    assert whole_number("n", np.int64(5), 1) == 5 and whole_number("n", 2, 2) == 2
+    for bad in (True, 2.0, "3", None, 0):
+        with pytest.raises(ValidationError, match=r"n = .*: must be a whole number >= 1"):
+            whole_number("n", bad, 1)
