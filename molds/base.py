@@ -147,8 +147,10 @@ class MoldPart:
 @dataclass(frozen=True)
 class Pour:
     """One pour, in order: a material filling ``solid`` (assembled frame of ``stage``, +z up).
-    ``removed`` names the stage's parts taken out before it (the core model and the lid before
-    the wax goes into the rubber core mold); every other part of the stage is in place.
+    ``removed`` names the stage's parts not in place during it: taken out before it (the core
+    model and the lid before the wax goes into the rubber core mold) or laid in only after it
+    has cured (the fish tail's head constraint, laid on the pour that stops under it); every
+    other part of the stage is in place.
     ``upside_down``: the stage is turned over (180 deg about x) for this pour, so up is -z of
     its frame (the rubber core mold is poured onto the plate that lies on top as the wax goes
     in)."""

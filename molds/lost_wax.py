@@ -248,6 +248,8 @@ def make(
     layers, finishing = _split_under(layers, floating)
     filler = getattr(actuator.params, "filler_material", None)
     for i, layer in enumerate(layers):
+        # a part laid on a cured pour is not in place yet while the pours under it go in
+        laid_later = tuple(n for k, (_, laid) in finishing.items() if k > i for n in laid)
         material = layer[0][0].material
         names = ", ".join(p.name for p, _ in layer)
         when = "into the assembled mold" if i == 0 else "on top of the cured previous pour"
@@ -263,6 +265,7 @@ def make(
                 4 + i,
                 CAST_STAGE,
                 f"{names}: {when}{mix}",
+                removed=laid_later,
             )
         )
 

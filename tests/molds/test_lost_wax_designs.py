@@ -751,6 +751,8 @@ def test_a_sheet_nothing_holds_is_laid_on_the_cured_first_pour(sets):
     body = act.part("tail-body").solid.volume
     assert lower.volume_mm3 + upper.volume_mm3 == pytest.approx(body, rel=1e-6)
     assert "glass-bubbles" in upper.notes  # the same mix
+    # the constraint is laid after the lower pour: not in place while it goes in
+    assert "head-constraint" in lower.removed and "head-constraint" not in upper.removed
     text = [s.text for s in ms.steps]
     assert any("up to the underside of the head-constraint" in t for t in text)
     assert any(t.startswith("Lay the head-constraint on the cured layer") for t in text)
@@ -778,3 +780,14 @@ def test_a_light_loose_part_gets_a_note_and_a_held_one_nothing():
     sinking, notes = _floating_parts(light, None, cast, [], "dragon-skin-10")
     assert sinking == [] and "float" in notes[0] and "lighter than the rubber" in notes[0]
     assert _floating_parts(heavy, None, cast, [post], "dragon-skin-10") == ([], [])
+
+
+def test_the_lower_pour_fills_past_a_head_constraint_at_its_narrowest_margin():
+    """At head_margin = 0.5 mm (its bound) only a 0.5 mm rim of the lower pour's top lies
+    beside the head constraint. The constraint is laid on that pour once it has cured, so the
+    pour fills through its whole top; counted in place, it sealed the body (pour-access)."""
+    m = get_morphology("fish_tail")
+    ms = make_mold_set(m.build(m.params_class(head_margin=0.5)), "lost-wax")
+    report = verify(ms)
+    assert report.passed, [c.message for c in report.failures]
+
