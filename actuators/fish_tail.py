@@ -228,6 +228,20 @@ class FishTailParams(Params):
                 f"{self.inner_y + CHANNEL_STEP_MM:.2f} to {self.inner_y + ey - CHANNEL_STEP_MM:.2f}"
                 " mm",
             )
+        else:
+            # the support rods lie on the channel's axis and the wax core's rubber mold splits
+            # there (molds.lost_wax_steps): inside a corner's arc, the half beyond it holds the
+            # arc's start, an undercut that locks the core model in (0.03 mm deep at 0.4 mm
+            # in, with body_length = 135.8)
+            low, high = self.inner_y + r_s, self.inner_y + ey - r_s
+            if not low - 1e-9 <= off <= high + 1e-9:
+                yield self.fail(
+                    "centre_channel_offset",
+                    f"the wax core's mold splits on the centre channel's axis, which must lie "
+                    f"where the hollow sections' sides are straight: y from {low:.2f} to "
+                    f"{high:.2f} mm (their {r_s:g} mm corners; the last section is "
+                    f"{ey:.2f} mm wide in y)",
+                )
         if 2 * r_c + 2 * CHANNEL_STEP_MM > ez:
             yield self.fail("centre_channel_diameter", "must fit within the hollow sections")
         r_p = self.plug_diameter / 2

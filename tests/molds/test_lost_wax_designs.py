@@ -791,3 +791,21 @@ def test_the_lower_pour_fills_past_a_head_constraint_at_its_narrowest_margin():
     report = verify(ms)
     assert report.passed, [c.message for c in report.failures]
 
+
+def test_the_wax_core_molds_split_lies_on_the_sections_straight_sides():
+    """The rubber core mold splits on the rods' axes, the centre channel's. At body_length =
+    135.8 mm the last section's corner arc starts 0.44 mm under the default 8 mm offset: its
+    lower half held the arc's start and locked the core model in (withdrawal, 0.125 mm^3).
+    The design is refused by name; the offset moved onto the straight sides casts."""
+    from fabkit.errors import ValidationError
+
+    m = get_morphology("fish_tail")
+    with pytest.raises(ValidationError, match="sides are straight") as info:
+        m.params_class(body_length=135.8)
+    assert info.value.parameter == "fish_tail.centre_channel_offset"
+    assert "6.25 to 7.56 mm" in str(info.value)
+    ms = make_mold_set(
+        m.build(m.params_class(body_length=135.8, centre_channel_offset=7.5)), "lost-wax"
+    )
+    report = verify(ms)
+    assert report.passed, [c.message for c in report.failures]
