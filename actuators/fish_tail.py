@@ -44,6 +44,13 @@ TAPER_SLAB_MM = 0.01
 #: coincident faces between united cavities pinch the mesh.
 CHANNEL_STEP_MM = 0.1
 
+#: The thinnest wall of wax around a support rod in a plug bore (mm): the lost-wax core fills
+#: the bore the plug is later pushed into, as a tube on the rod (molds.lost_wax). One voxel of
+#: the trapped-air analysis (molds.trapped_air.VOXEL_MM), which reads a thinner tube as voxel
+#: noise (ten false bubbles at 0.1 mm); a cast wax shell thinner than that would also crack as
+#: the rod is drawn. Our choice.
+PLUG_WAX_WALL_MM = 0.5
+
 #: Length of the fluid-filled seat in front of each priming plug (plug diameter), so the centre
 #: channel ends inside the seat rather than on the plug's face.
 PLUG_SEAT_MM = 1.0
@@ -246,10 +253,12 @@ class FishTailParams(Params):
             yield self.fail("centre_channel_diameter", "must fit within the hollow sections")
         r_p = self.plug_diameter / 2
         hw1, hh1 = self.half_extents(self.body_length)
-        if self.plug_diameter < self.centre_channel_diameter + 2 * CHANNEL_STEP_MM:
+        if self.plug_diameter < self.centre_channel_diameter + 2 * PLUG_WAX_WALL_MM - 1e-9:
             yield self.fail(
                 "plug_diameter",
-                f"must exceed centre_channel_diameter by {2 * CHANNEL_STEP_MM:g} mm",
+                f"must exceed centre_channel_diameter = {self.centre_channel_diameter:g} mm by "
+                f"{2 * PLUG_WAX_WALL_MM:g} mm: the wax core fills the plug bore as a tube on the "
+                f"support rod, at least {PLUG_WAX_WALL_MM:g} mm thick",
             )
         if off + r_p + w > hw1 + 1e-9 or off - r_p < self.film_thickness / 2 + w - 1e-9:
             yield self.fail(

@@ -87,6 +87,7 @@ def test_density_mix_matches_thesis():
         ({"channel_count": 40}, "fish_tail.channel_count"),
         ({"peduncle_width": 80.0}, "fish_tail.peduncle_width"),
         ({"plug_diameter": 3.0}, "fish_tail.plug_diameter"),
+        ({"plug_diameter": 4.9}, "fish_tail.plug_diameter"),  # wax tube under 0.5 mm
         ({"fin_fork_depth": 90.0}, "fish_tail.fin_fork_depth"),
         ({"front_wall": 2.0}, "fish_tail.front_wall"),
         ({"centre_channel_offset": 30.0}, "fish_tail.centre_channel_offset"),

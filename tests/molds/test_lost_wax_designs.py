@@ -809,3 +809,15 @@ def test_the_wax_core_molds_split_lies_on_the_sections_straight_sides():
     )
     report = verify(ms)
     assert report.passed, [c.message for c in report.failures]
+
+
+def test_the_thinnest_wax_tube_in_a_plug_bore_casts():
+    """The wax core fills each plug bore as a tube on the support rod. At plug_diameter 4.2 mm
+    on the 4 mm channel (the bound before) it was 0.1 mm thick, which the trapped-air grid read
+    as ten bubbles; the bound is now a 0.5 mm tube (PLUG_WAX_WALL_MM), and that one casts."""
+    from fabkit.actuators.fish_tail import PLUG_WAX_WALL_MM
+
+    m = get_morphology("fish_tail")
+    p = m.params_class(plug_diameter=4.0 + 2 * PLUG_WAX_WALL_MM)
+    report = verify(make_mold_set(m.build(p), "lost-wax"))
+    assert report.passed, [c.message for c in report.failures]
