@@ -233,6 +233,9 @@ def make(
     # supports), would sink: the layer is poured up to its underside, the film laid on it
     film_bottom = float(film.solid.transform(pc).bounds[0][2])
     under, over = split_at(pieces["constraint-layer"], film_bottom)
+    # the film and the lines over it go in once the lower pour has cured
+    over_film = [t.name for t, _, env in tube_inserts if env.bounds[0][2] >= film_bottom - 1e-9]
+    laid_later = (film.name, *over_film)
     pours = [
         Pour(
             "constraint-layer",
@@ -241,6 +244,7 @@ def make(
             1,
             CAST_STAGE,
             "up to the film's underside, around the lower supply line and the supports (step 7)",
+            removed=laid_later,
         ),
         Pour(
             f"constraint-layer-over-{film.name}",

@@ -25,6 +25,7 @@ from fabkit.molds.verify import (
     check_intrusion,
     check_overlap,
     check_withdrawal,
+    verify,
 )
 from fabkit.solid import Solid
 
@@ -104,6 +105,19 @@ def test_the_film_is_laid_on_the_cured_first_pour(ms, ribbed):
     lay = next(i for i, t in enumerate(texts) if t.startswith("Lay the film on the cured layer"))
     assert "up to the film's underside" in texts[lay - 1]
     assert "supply-line-agonist over the film" in texts[lay + 1]
+    # neither is in place while the first pour goes in; the lower line is
+    assert set(under.removed) == {"constraint-film", "supply-line-agonist"}
+    assert over.removed == ()
+
+
+def test_the_first_pour_fills_past_a_film_at_its_narrowest_margin():
+    """At film_margin = 0.3 mm (its bound) the film would leave only a 0.3 mm rim of the first
+    pour's top open. It is laid after that pour has cured, so the pour fills through its whole
+    top; counted in place, it covered the layer (pour-access, from 0.5 mm down)."""
+    m = get_morphology("ribbed")
+    ms = make_mold_set(m.build(m.params_class(film_margin=0.3)), "lamination")
+    report = verify(ms)
+    assert report.passed, [c.message for c in report.failures]
 
 
 def test_channel_layers_cast_open_face_down(ms, ribbed):
