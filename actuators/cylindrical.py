@@ -24,6 +24,12 @@ from fabkit.units import mm3_to_ml
 
 from .base import Actuator, Bore, Chamber, Part, Port, frames_along_x
 
+#: The thinnest inner-layer wall (mm): both processes pour the inner layer as a tube, into the
+#: space the centre sleeve (or the wax) leaves around the core, through its ring-shaped top; a
+#: pour runs through a 1 mm stream at the least (molds.openings.MIN_POUR_OPENING_MM, which a
+#: test keeps equal to this).
+INNER_LAYER_POUR_MM = 1.0
+
 
 @dataclass(frozen=True)
 class CylindricalParams(Params):
@@ -102,9 +108,14 @@ class CylindricalParams(Params):
                 f"leaves {inner_wall:.2f} mm between the channel (or inlet) and the inner "
                 f"layer; min_wall is {w:g} mm",
             )
-        if (self.inner_layer_diameter - self.core_diameter) / 2 < w - 1e-9:
+        least = max(w, INNER_LAYER_POUR_MM)
+        if (self.inner_layer_diameter - self.core_diameter) / 2 < least - 1e-9:
+            why = "min_wall" if w >= INNER_LAYER_POUR_MM else "the 1 mm stream it is poured with"
             yield self.fail(
-                "core_diameter", f"leaves an inner layer under {w:g} mm around the core"
+                "core_diameter",
+                f"leaves an inner layer of {(self.inner_layer_diameter - self.core_diameter) / 2:g}"
+                f" mm around the core in the {self.inner_layer_diameter:g} mm inner_layer_diameter;"
+                f" it must be at least {least:g} mm ({why})",
             )
         if self.wall_to_outline(0.0, self.inner_layer_diameter / 2) < w - 1e-9:
             yield self.fail(

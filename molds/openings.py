@@ -17,6 +17,7 @@ __all__ = [
     "INSET_MM",
     "MIN_POUR_OPENING_MM",
     "OPENING_PROBE_MM",
+    "OPENING_TOL_MM",
     "admits_opening",
     "crown_flat",
     "opens_to_air",
@@ -25,6 +26,11 @@ __all__ = [
 #: The narrowest opening a pour is made through (mm): a 1 mm stream, the tip of the syringe the
 #: wax is injected with (Process 3.3 step 4) or a thin stream of silicone. Our choice.
 MIN_POUR_OPENING_MM = 1.0
+#: An opening narrower than asked by less than this passes the checks (mm), a printer's
+#: resolution: a faceted circle's chords lie inside it by r (1 - cos(pi / n)), 0.015 mm at
+#: r = 7 mm with 48 segments, so a ring drawn exactly 1 mm wide measures 0.985 mm. It covers
+#: the sag of radii up to 23 mm at 48 segments. Our choice.
+OPENING_TOL_MM = 0.05
 #: Depth under the top at which the opening is measured (mm): a section exactly at the top is
 #: degenerate.
 OPENING_PROBE_MM = 0.01
@@ -48,15 +54,15 @@ def _admits_at(solid: Solid, z: float, width: float) -> bool:
 
 def admits_opening(solid: Solid, width: float = MIN_POUR_OPENING_MM) -> bool:
     """Whether ``solid``'s section :data:`OPENING_PROBE_MM` under its top contains a disc of
-    diameter ``width``."""
-    return _admits_at(solid, float(solid.bounds[1][2]) - OPENING_PROBE_MM, width)
+    diameter ``width`` (less :data:`OPENING_TOL_MM`)."""
+    return _admits_at(solid, float(solid.bounds[1][2]) - OPENING_PROBE_MM, width - OPENING_TOL_MM)
 
 
 def opens_to_air(piece: Solid, obstacles, roof: float, width: float = MIN_POUR_OPENING_MM) -> bool:
     """Whether the top of ``piece`` (one connected region of a pour) opens to the air through
     a disc of ``width``: its section :data:`OPENING_PROBE_MM` under its top, less the shadow of
     every solid of ``obstacles`` (the parts in place during the pour) between its top and
-    ``roof``, seen from above."""
+    ``roof``, seen from above (less :data:`OPENING_TOL_MM`)."""
     lo, hi = piece.bounds
     z = float(hi[2])
     section = piece.manifold.slice(z - OPENING_PROBE_MM)
@@ -71,7 +77,7 @@ def opens_to_air(piece: Solid, obstacles, roof: float, width: float = MIN_POUR_O
                 shadow = (solid & above).manifold.project()
                 if not shadow.is_empty():
                     section = section - shadow
-    return not section.offset(-width / 2.0, m3d.JoinType.Round).is_empty()
+    return not section.offset(-(width - OPENING_TOL_MM) / 2.0, m3d.JoinType.Round).is_empty()
 
 
 def crown_flat(solid: Solid, width: float = MIN_POUR_OPENING_MM) -> Solid | None:
