@@ -73,7 +73,8 @@ def _core_mold_stage(chambers, rod_solids, f: MoldFeatures):
     rubber_space = Solid.box_between(s_lo, s_hi)
     rubber = rubber_space - model
     rod_axes = _rod_axes(rod_solids)
-    lower = _below_the_rods(rod_axes, s_lo, s_hi, float(lo[2]))
+    widest = None if rod_axes else _widest_level(Solid.union_all(chambers))
+    lower = _below_the_rods(rod_axes, s_lo, s_hi, widest)
     bottom_half, top_half = rubber & lower, rubber - lower
     f_lo = np.array([s_lo[0] - w, s_lo[1] - w, s_lo[2]])
     f_hi = np.array([s_hi[0] + w, s_hi[1] + w, top_z])
@@ -86,7 +87,11 @@ def _core_mold_stage(chambers, rod_solids, f: MoldFeatures):
     )
     plate = (plate + rim) - recess
     axes = sorted({f"{z:.2f}" for z in rod_axes})
-    split = f"the rods' axes (z = {', '.join(axes)} mm)" if axes else "the cores' undersides"
+    split = (
+        f"the rods' axes (z = {', '.join(axes)} mm)"
+        if axes
+        else f"the cores' widest section (z = {widest:.2f} mm)"
+    )
     upper, lower_name = "core-mold-rubber-top", "core-mold-rubber-bottom"
     parts = [
         MoldPart.from_assembled(
@@ -184,10 +189,23 @@ def _rod_axes(rod_solids) -> list[float]:
     return out
 
 
-def _below_the_rods(axes: list[float], s_lo, s_hi, model_bottom: float) -> Solid:
+def _widest_level(cores: Solid) -> float:
+    """The height of the cores' widest horizontal section, where a rodless core mold splits:
+    the section at each of the cores' vertex heights (a faceted solid's sections change shape
+    only there), the largest by area, the lowest of equals (a prism's underside). Above it the
+    sections of a round core shrink and below it too, so neither half holds an undercut; split
+    at the underside, the top half held a lying channel's lower half (withdrawal, 8.6 mm^3 at
+    cylindrical channel_length = 5.7 mm, too short for a blind rod)."""
+    levels = np.unique(np.round(cores.arrays()[0][:, 2], 6))
+    areas = np.array([cores.manifold.slice(float(z)).area() for z in levels])
+    return float(levels[int(np.argmax(areas >= areas.max() * (1.0 - 1e-9)))])
+
+
+def _below_the_rods(axes: list[float], s_lo, s_hi, widest: float | None) -> Solid:
     """The region under the split: below the rods' axes (:func:`_rod_axes`), or, with no rod,
-    below the core model. The top half is poured to that level, so every rod must lie at it."""
-    z = min(axes, default=model_bottom)
+    below the cores' ``widest`` section (:func:`_widest_level`). The top half is poured to that
+    level, so every rod must lie at it."""
+    z = min(axes) if axes else widest
     if axes and max(axes) - z > LEVEL_ROD_TOL_MM:
         raise GeometryError(
             f"the support rods lie at z = {', '.join(f'{a:.2f}' for a in axes)} mm in the core "
@@ -273,7 +291,7 @@ def _steps(
     bw = get_material(WAX)
     cm = get_material(CORE_MOLD_MATERIAL)
     top_pour, bottom_pour = core_pours
-    level = "rods' axes" if rods else "cores' undersides"
+    level = "rods' axes" if rods else "cores' widest section"
     wax_ml = mm3_to_ml(wax.volume)
     wax_g = wax.volume * bw.density_kg_m3 * 1e-6
     rod_txt = (
@@ -307,9 +325,15 @@ def _steps(
         (
             "Turn the core mold over; lift off the plate and the top half, take out the core "
             "model, and push the bottom half out of the frame (a PLA frame would soften at "
-            f"the wax's temperature). Lay the carbon-fibre support rod(s) ({rod_txt}) into the "
-            "bottom half's grooves and close the top half on them: the rods' ends, in blind "
-            "grooves of both halves, register them."
+            "the wax's temperature). "
+            + (
+                f"Lay the carbon-fibre support rod(s) ({rod_txt}) into the bottom half's "
+                "grooves and close the top half on them: the rods' ends, in blind grooves of "
+                "both halves, register them."
+                if rods
+                else "The cores have no support rod (too short for one): close the top half on "
+                "the bottom half with their outer faces flush, as no rod registers them."
+            )
             + (
                 f" The top half is only {_level(top_pour)} mm thick: peel it off the core "
                 "model from one end, never lift it by an edge, and lay it back flat, from the "

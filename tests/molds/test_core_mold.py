@@ -59,11 +59,12 @@ def test_a_one_piece_rubber_locks_the_core_model(sets, monkeypatch):
     """Split under the core model instead (one rubber piece around the rods): the withdrawal
     check finds the rubber's top half or the model locked on the rod's tunnels."""
     ms = sets["pleated"]
+    wall = ms.features.core_mold_wall  # the rubber space reaches this far under the model
     monkeypatch.setattr(
         steps,
         "_below_the_rods",
-        lambda axes, s_lo, s_hi, bottom: Solid.box_between(
-            s_lo - 1.0, (s_hi[0] + 1.0, s_hi[1] + 1.0, bottom)
+        lambda axes, s_lo, s_hi, widest: Solid.box_between(
+            s_lo - 1.0, (s_hi[0] + 1.0, s_hi[1] + 1.0, s_lo[2] + wall)
         ),
     )
     import fabkit.molds.lost_wax as lost_wax

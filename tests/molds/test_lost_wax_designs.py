@@ -221,6 +221,25 @@ def test_cylindrical_wax_cores_stand_on_blind_rods(cylindrical_set):
         assert all(rod.withdraw_order > q.withdraw_order for q in halves)
 
 
+def test_a_rodless_core_mold_splits_at_the_cores_widest_section():
+    """A 5.7 mm channel is too short for a blind rod, so its core mold has no rods' axes to
+    split on. It splits where the lying channels are widest, their axis: at their undersides
+    the top half held each channel's lower half (withdrawal, 8.6 mm^3)."""
+    m = get_morphology("cylindrical")
+    p = m.params_class(channel_length=5.7)
+    ms = make_mold_set(m.build(p), "lost-wax")
+    assert not [q for q in ms.parts if q.name.startswith("support-rod")]
+    model = ms.part("core-model").assembled
+    top = ms.part("core-mold-rubber-top").assembled
+    wax = [ms.part(f"wax-core-{side}") for side in ("agonist", "antagonist")]
+    axis = float(model.bounds[0][2]) + p.channel_diameter / 2
+    assert float(top.bounds[0][2]) == pytest.approx(axis, abs=1e-6)
+    assert all(w.role == "core" for w in wax)
+    assert "widest section" in ms.part("core-mold-rubber-top").notes
+    report = verify(ms)
+    assert report.passed, [c.message for c in report.failures]
+
+
 @pytest.mark.parametrize("name", ["pleated", "fish_tail"])
 def test_support_rods_are_the_passages_own_outline_at_any_segment_count(name):
     """A mold at 32 segments around a design made at 48: the support rods are swept from the
