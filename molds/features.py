@@ -202,7 +202,10 @@ def clamp_ears(
     if f.ear_length <= 0:
         return Solid.empty(), Solid.empty()
     t, e = f.ear_thickness, f.ear_length
-    w = max(f.screw_diameter + 4 * 0.8, 2 * e / 3)
+    # as wide as two thirds of their reach, but within the block's length less a wall at each
+    # end: a wider ear at one end reached past the other end's wall, into the rim a bottom
+    # piece stands there (retractable pin: 27-285 mm^3 at ear_length 80-100 mm)
+    w = min(max(f.screw_diameter + 4 * 0.8, 2 * e / 3), hi[0] - lo[0] - 2 * f.wall)
     lower, upper, holes = [], [], []
     for xc in (lo[0] + w / 2 + f.wall, hi[0] - w / 2 - f.wall):
         for sign, y_face in ((-1.0, lo[1]), (1.0, hi[1])):

@@ -78,6 +78,28 @@ def test_split_conserves_volume():
     assert lo.bounds[1][2] == pytest.approx(1.0) and hi.bounds[0][2] == pytest.approx(1.0)
 
 
+@pytest.mark.parametrize("reach", [10.0, 60.0, 100.0])
+def test_clamp_ears_stay_within_the_block_less_a_wall(reach):
+    """Ears grow two thirds as wide as they reach; a 100 mm reach made them 67 mm wide, past
+    the far end's wall on a 60 mm block, where the retractable pin's bottom piece stands."""
+    f = MoldFeatures(ear_length=reach)
+    lower, upper = clamp_ears((0, 0, 0), (60, 40, 20), 10.0, f)
+    for ears in (lower, upper):
+        lo, hi = ears.bounds
+        assert lo[0] >= f.wall - 1e-9 and hi[0] <= 60 - f.wall + 1e-9
+        assert hi[1] == pytest.approx(40 + reach) and lo[1] == pytest.approx(-reach)
+
+
+def test_a_long_clamp_ear_clears_the_bottom_piece():
+    from fabkit.actuators import get_morphology
+    from fabkit.molds.export import make_mold_set
+
+    m = get_morphology("cylindrical")
+    f = MoldFeatures(ear_length=100.0, bed_x=2000.0, bed_y=2000.0, bed_z=2000.0)
+    report = make_mold_set(m.build(m.params_class()), "retractable-pin", f).report
+    assert report.passed, [c.message for c in report.failures]
+
+
 def test_clamp_ears_have_screw_holes():
     f = MoldFeatures()
     lower, upper = clamp_ears((0, 0, 0), (80, 40, 20), 10.0, f)
