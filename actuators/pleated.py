@@ -145,6 +145,20 @@ class PleatedParams(Params):
             yield self.fail(
                 "fillet", f"must be under half the smallest channel side ({limit:g} mm)"
             )
+        # the support rods lie on the centre channel's axis and the wax core's rubber mold
+        # splits there (molds.lost_wax_steps): below the end of the floor's fillets, the top
+        # half held their start, an undercut that locked the core model in (1.7 mm^3 at
+        # centre_channel_diameter 0.3 mm)
+        axis = CENTRE_LIFT_MM + self.centre_channel_diameter / 2
+        if self.fillet > axis + 1e-9:
+            yield self.fail(
+                "fillet",
+                f"the wax core's mold splits on the centre channel's axis, {axis:g} mm above the "
+                f"pleat channel floors ({CENTRE_LIFT_MM:g} mm + half the "
+                f"{self.centre_channel_diameter:g} mm centre_channel_diameter); the floors' "
+                f"fillets must end below it: at most {axis:g} mm, or a centre_channel_diameter "
+                f"of at least {2 * (self.fillet - CENTRE_LIFT_MM):g} mm",
+            )
         if self.pleat_radius > min(self.pleat_thickness / 2, self.side_height - self.web_thickness):
             yield self.fail(
                 "pleat_radius",

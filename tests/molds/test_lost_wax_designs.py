@@ -840,3 +840,25 @@ def test_the_thinnest_wax_tube_in_a_plug_bore_casts():
     p = m.params_class(plug_diameter=4.0 + 2 * PLUG_WAX_WALL_MM)
     report = verify(make_mold_set(m.build(p), "lost-wax"))
     assert report.passed, [c.message for c in report.failures]
+
+
+@pytest.mark.parametrize(
+    ("name", "casts", "refused"),
+    [
+        ("pleated", {"centre_channel_diameter": 0.8}, {"centre_channel_diameter": 0.3}),
+        ("finger", {"fillet": 1.35}, {"fillet": 1.49}),
+    ],
+)
+def test_the_pleat_core_molds_split_lies_above_the_floor_fillets(name, casts, refused):
+    """The rubber core mold splits on the centre channel's axis, CENTRE_LIFT_MM + d/2 above the
+    pleat channels' floors. Under the end of the floors' fillets the top half held their
+    start (withdrawal: 1.7 mm^3 at pleated centre_channel_diameter 0.3, 0.15 mm^3 at finger
+    fillet 1.49). At the bound (axis = fillet) the set casts; past it the rules refuse it."""
+    from fabkit.errors import ValidationError
+
+    m = get_morphology(name)
+    with pytest.raises(ValidationError, match="floors' fillets must end below it") as info:
+        m.params_class(**refused)
+    assert info.value.parameter == f"{name}.fillet"
+    report = make_mold_set(m.build(m.params_class(**casts)), "lost-wax").report
+    assert report.passed, [c.message for c in report.failures]
