@@ -81,7 +81,11 @@ class CylindricalParams(Params):
                 f"endplates the body is {self.body_length:g} mm",
             )
         if self.corner_radius > min(self.width, self.thickness) / 2 + 1e-9:
-            yield self.fail("corner_radius", "must be at most half the smaller outer extent")
+            yield self.fail(
+                "corner_radius",
+                f"must be at most half the smaller outer extent "
+                f"({min(self.width, self.thickness) / 2:g} mm)",
+            )
         if self.inlet_outer_diameter <= self.channel_diameter:
             yield self.fail(
                 "inlet_outer_diameter",

@@ -196,7 +196,11 @@ class FishTailParams(Params):
                 "peduncle_height", f"must not exceed head_height = {self.head_height:g}"
             )
         if self.corner_radius > min(self.peduncle_width, self.peduncle_height) / 2:
-            yield self.fail("corner_radius", "must be at most half the smaller peduncle extent")
+            yield self.fail(
+                "corner_radius",
+                f"must be at most half the smaller peduncle extent "
+                f"({min(self.peduncle_width, self.peduncle_height) / 2:g} mm)",
+            )
         for name in ("skin", "inner_wall", "rib_thickness"):
             if getattr(self, name) < w:
                 yield self.fail(name, f"must be at least min_wall = {w:g} mm")

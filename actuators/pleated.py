@@ -159,10 +159,12 @@ class PleatedParams(Params):
                 f"fillets must end below it: at most {axis:g} mm, or a centre_channel_diameter "
                 f"of at least {2 * (self.fillet - CENTRE_LIFT_MM):g} mm",
             )
-        if self.pleat_radius > min(self.pleat_thickness / 2, self.side_height - self.web_thickness):
+        most = min(self.pleat_thickness / 2, self.side_height - self.web_thickness)
+        if self.pleat_radius > most:
             yield self.fail(
                 "pleat_radius",
-                "must be at most half the pleat thickness and the pleat height above the web",
+                f"must be at most half the pleat thickness and the pleat height above the web "
+                f"({most:.2f} mm)",
             )
 
 

@@ -82,7 +82,11 @@ class MoldFeatures(Params):
 
     def rules(self) -> Iterator[ValidationError]:
         if self.screw_diameter >= self.ear_thickness * 4 and self.ear_length > 0:
-            yield self.fail("screw_diameter", "is too large for the clamp ears")
+            yield self.fail(
+                "screw_diameter",
+                f"must be under 4 x ear_thickness = {4 * self.ear_thickness:g} mm for the clamp "
+                "ears",
+            )
         if self.ear_length > 0 and self.ear_length < self.screw_diameter + 2 * 0.8:
             yield self.fail(
                 "ear_length",
