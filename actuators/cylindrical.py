@@ -17,18 +17,13 @@ import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 
+from fabkit.casting import MIN_POUR_OPENING_MM
 from fabkit.errors import ValidationError
 from fabkit.params import Params, param
 from fabkit.solid import DEFAULT_SEGMENTS, Solid
 from fabkit.units import mm3_to_ml
 
 from .base import Actuator, Bore, Chamber, Part, Port, frames_along_x
-
-#: The thinnest inner-layer wall (mm): both processes pour the inner layer as a tube, into the
-#: space the centre sleeve (or the wax) leaves around the core, through its ring-shaped top; a
-#: pour runs through a 1 mm stream at the least (molds.openings.MIN_POUR_OPENING_MM, which a
-#: test keeps equal to this).
-INNER_LAYER_POUR_MM = 1.0
 
 
 @dataclass(frozen=True)
@@ -112,9 +107,11 @@ class CylindricalParams(Params):
                 f"leaves {inner_wall:.2f} mm between the channel (or inlet) and the inner "
                 f"layer; min_wall is {w:g} mm",
             )
-        least = max(w, INNER_LAYER_POUR_MM)
+        # both processes pour the inner layer as a tube, through its ring-shaped top, into the
+        # space the centre sleeve (or the core mandrel) leaves around the core
+        least = max(w, MIN_POUR_OPENING_MM)
         if (self.inner_layer_diameter - self.core_diameter) / 2 < least - 1e-9:
-            why = "min_wall" if w >= INNER_LAYER_POUR_MM else "the 1 mm stream it is poured with"
+            why = "min_wall" if w >= MIN_POUR_OPENING_MM else "the stream it is poured with"
             yield self.fail(
                 "core_diameter",
                 f"leaves an inner layer of {(self.inner_layer_diameter - self.core_diameter) / 2:g}"

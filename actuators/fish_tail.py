@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fabkit.casting import MIN_POUR_OPENING_MM
 from fabkit.errors import ValidationError
 from fabkit.params import Params, param
 from fabkit.solid import DEFAULT_SEGMENTS, Solid
@@ -204,6 +205,13 @@ class FishTailParams(Params):
         for name in ("skin", "inner_wall", "rib_thickness"):
             if getattr(self, name) < w:
                 yield self.fail(name, f"must be at least min_wall = {w:g} mm")
+        if self.channel_thickness < MIN_POUR_OPENING_MM - 1e-9:
+            # each section's wax is poured through its outer face, channel_thickness wide
+            yield self.fail(
+                "channel_thickness",
+                f"must be at least {MIN_POUR_OPENING_MM:g} mm: each hollow section's wax core is "
+                "poured through its outer face, this wide, and a pour needs that stream",
+            )
         head_back = self.head_inset + self.head_thickness
         if self.front_wall < head_back + w:
             yield self.fail(

@@ -11,6 +11,7 @@ from __future__ import annotations
 import manifold3d as m3d
 import numpy as np
 
+from fabkit.casting import MIN_POUR_OPENING_MM
 from fabkit.solid import Solid
 
 __all__ = [
@@ -23,9 +24,6 @@ __all__ = [
     "opens_to_air",
 ]
 
-#: The narrowest opening a pour is made through (mm): a 1 mm stream, the tip of the syringe the
-#: wax is injected with (Process 3.3 step 4) or a thin stream of silicone. Our choice.
-MIN_POUR_OPENING_MM = 1.0
 #: An opening narrower than asked by less than this passes the checks (mm), a printer's
 #: resolution: a faceted circle's chords lie inside it by r (1 - cos(pi / n)), 0.015 mm at
 #: r = 7 mm with 48 segments, so a ring drawn exactly 1 mm wide measures 0.985 mm. It covers

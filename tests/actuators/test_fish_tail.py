@@ -88,6 +88,7 @@ def test_density_mix_matches_thesis():
         ({"peduncle_width": 80.0}, "fish_tail.peduncle_width"),
         ({"plug_diameter": 3.0}, "fish_tail.plug_diameter"),
         ({"plug_diameter": 4.9}, "fish_tail.plug_diameter"),  # wax tube under 0.5 mm
+        ({"channel_thickness": 0.9}, "fish_tail.channel_thickness"),  # wax pour under 1 mm
         ({"fin_fork_depth": 90.0}, "fish_tail.fin_fork_depth"),
         ({"front_wall": 2.0}, "fish_tail.front_wall"),
         ({"centre_channel_offset": 30.0}, "fish_tail.centre_channel_offset"),

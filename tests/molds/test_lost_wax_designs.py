@@ -487,23 +487,20 @@ def test_cli_export_and_check_round_trip(tmp_path, name):
     )
 
 
-@pytest.mark.parametrize("channel_thickness", [0.5, 5.0])
+@pytest.mark.parametrize("channel_thickness", [1.0, 5.0])
 def test_fish_tail_wax_holds_the_plug_bores(channel_thickness):
     """The priming plugs go in after casting, so the wax fills their bores as well as the
     chambers (thesis 4.5). The cores check compares the wax with both: it counted the bores'
     564 mm^3 as a mismatch (0.53 % at the default, 3.3 % and a failure with 0.5 mm hollow
-    sections). Slots 0.5 mm thick are too narrow to take the wax in the core mold, which the
-    pour-access check says; the cores match all the same."""
+    sections). Those are refused now: 20 of their 26 wax regions had no 1 mm opening
+    (pour-access). The thinnest the rules allow, 1 mm (fabkit.casting.MIN_POUR_OPENING_MM),
+    casts, and its cores match as the default's do."""
     m = get_morphology("fish_tail")
     act = m.build(m.params_class(channel_thickness=channel_thickness), segments=32)
     ms = make_mold_set(act, "lost-wax", segments=32)
     assert [name for name, _ in ms.core_spaces] == ["plug-agonist", "plug-antagonist"]
     report = ms.report
-    if channel_thickness < 1.0:
-        assert [c.name for c in report.failures] == ["pour-access"]
-        assert "too narrow" in report.check("pour-access").message
-    else:
-        assert report.passed, [c.message for c in report.failures]
+    assert report.passed, [c.message for c in report.failures]
     assert report.check("cores-match-chambers").value < 1e-3
 
 

@@ -247,18 +247,17 @@ def test_the_pin_sockets_are_drawn_at_the_pins_size_and_reamed(ms, cyl):
 
 def test_the_thinnest_inner_layer_the_rules_allow_is_poured():
     """The inner layer is poured as a tube through its ring-shaped top. Its wall bound is the
-    1 mm stream a pour needs (the rules' INNER_LAYER_POUR_MM is the check's MIN_POUR_OPENING_MM):
+    1 mm stream a pour needs (fabkit.casting.MIN_POUR_OPENING_MM, which the check reads too):
     a 0.8 mm wall (min_wall) was accepted and then failed pour-access; the 1 mm one, faceted to
     0.985 mm, now passes in both processes and the thinner one is refused by name."""
-    from fabkit.actuators.cylindrical import INNER_LAYER_POUR_MM, CylindricalParams
-    from fabkit.molds.openings import MIN_POUR_OPENING_MM
+    from fabkit.actuators.cylindrical import CylindricalParams
+    from fabkit.casting import MIN_POUR_OPENING_MM
 
-    assert INNER_LAYER_POUR_MM == MIN_POUR_OPENING_MM
-    with pytest.raises(ValidationError, match="1 mm stream") as info:
+    with pytest.raises(ValidationError, match="stream it is poured with") as info:
         CylindricalParams(core_diameter=12.4)
     assert info.value.parameter == "cylindrical.core_diameter"
     m = get_morphology("cylindrical")
-    act = m.build(CylindricalParams(core_diameter=14.0 - 2 * INNER_LAYER_POUR_MM))
+    act = m.build(CylindricalParams(core_diameter=14.0 - 2 * MIN_POUR_OPENING_MM))
     for process in ("retractable-pin", "lost-wax"):
         report = verify(make_mold_set(act, process))
         assert report.passed, (process, [c.message for c in report.failures])
