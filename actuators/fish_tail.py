@@ -48,8 +48,8 @@ CHANNEL_STEP_MM = 0.1
 #: The thinnest wall of wax around a support rod in a plug bore (mm): the lost-wax core fills
 #: the bore the plug is later pushed into, as a tube on the rod (molds.lost_wax). One voxel of
 #: the trapped-air analysis (molds.trapped_air.VOXEL_MM), which reads a thinner tube as voxel
-#: noise (ten false bubbles at 0.1 mm); a cast wax shell thinner than that would also crack as
-#: the rod is drawn. Our choice.
+#: noise (ten false bubbles at 0.1 mm); a thinner shell of wax would also be fragile as the core
+#: is lifted out of its rubber mold. Our choice.
 PLUG_WAX_WALL_MM = 0.5
 
 #: Length of the fluid-filled seat in front of each priming plug (plug diameter), so the centre
