@@ -189,7 +189,14 @@ class ChannelBatch:
 
 
 def _positive(name: str, value: Any) -> np.ndarray:
-    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    try:
+        arr = np.atleast_1d(np.asarray(value, dtype=float))
+    except (TypeError, ValueError):
+        raise ValidationError(
+            f"{name} = {value!r}: expected a number or a 1-D array of numbers",
+            parameter=name,
+            value=value,
+        ) from None
     bad = ~(np.isfinite(arr) & (arr > 0))
     if arr.ndim != 1 or arr.size == 0:
         raise ValidationError(

@@ -217,6 +217,7 @@ def test_vectorised_limit_pressure_matches_a_table_scan():
         ({"diameter_m": -1e-3}, "diameter_m"),
         ({"wall_m": -1e-3}, "wall_m"),
         ({"wall_m": float("nan")}, "wall_m"),
+        ({"wall_m": "1.5mm"}, "wall_m"),  # text, not a number: a ValueError before
         ({"p_max_pa": 0.0}, "p_max_pa"),
         ({"steps": 0}, "steps"),
         ({"iterations": 0}, "iterations"),
@@ -300,6 +301,8 @@ def test_channels_that_do_not_pair_up_and_a_bad_atmosphere_are_named():
     lookup = strain_lookup("ecoflex-00-30")
     with pytest.raises(ValidationError, match=r"diameter_m \(2,\), wall_m \(3,\)"):
         deform_channels([1e-3, 2e-3], [1e-3, 2e-3, 3e-3], lookup, 1e4)
+    with pytest.raises(ValidationError, match=r"diameter_m = \[0.001, 'a'\]: expected a number"):
+        deform_channels([1e-3, "a"], [1e-3, 2e-3], lookup, 1e4)
     with pytest.raises(ValidationError, match=r"diameter_m \(2,\), wall_m \(3,\)"):
         limit_pressure([1e-3, 2e-3], [1e-3, 2e-3, 3e-3], lookup)
     for p_atm in (float("nan"), -1.0, 0.0):
