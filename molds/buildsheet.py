@@ -74,8 +74,9 @@ OVERFILL = 0.10
 G_PER_KG_M3_MM3 = 1e-6
 
 #: Roles of parts that are 3D printed when their material is a plastic (the core model is a
-#: ``core-mold`` part of PLA; the rubber core mold shares the role but is cast, not printed).
-PRINTED_ROLES = ("mold", "core-mold", "support")
+#: ``core-mold`` part of PLA; the rubber core mold shares the role but is cast, not printed;
+#: the lamination's channel-pattern plates are PLA ``core`` parts, the wax cores are not).
+PRINTED_ROLES = ("mold", "core-mold", "support", "core")
 PRINTED_KIND = "plastic"
 
 

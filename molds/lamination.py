@@ -60,6 +60,12 @@ TUBE_ROLE = "inlet"
 CHANNEL_LAYER_PREFIX = "channel-layer"
 
 
+#: The coat of uncured rubber the channel layers are laminated with (mm), brushed on each
+#: laminated face ("a thin layer of silicone rubber", Process 3.1 step 12); sizes the amount
+#: the build sheet gives. Our choice.
+LAMINATION_COAT_MM = 0.2
+
+
 def make(
     actuator: Actuator, features: MoldFeatures | None = None, *, segments: int = DEFAULT_SEGMENTS
 ) -> MoldSet:
@@ -405,16 +411,27 @@ def _steps(actuator, pieces, chambers, supports, tubes, layer_pours) -> list[Ste
             f"{x_feed:.1f} to {p.length - x_feed:.1f} mm) so each line supplies its side.",
             "3.1 step 9",
         ),
-        ("Print the two channel trays and their pattern plates.", "3.1 step 10"),
         (
-            f"Pour {' and '.join(f'{v:.1f}' for v in layer_ml)} ml of {body.name} into the "
-            "channel trays and let them cure.",
+            "Print the two channel trays and their pattern plates; lay each plate, channel "
+            "positives up, in its tray's floor pocket.",
+            "3.1 step 10",
+        ),
+        (
+            f"Mix and degas {body.name}; pour {' and '.join(f'{v:.1f}' for v in layer_ml)} ml "
+            f"into the channel trays and let them cure ({body.cure_time_min:g} min).",
+            "3.1 step 11",
+        ),
+        (
+            "Demold: lift the constraint layer, with its supports and lines, out of its tray; "
+            "push each channel layer out of its tray and peel its pattern plate off.",
             "3.1 step 11",
         ),
         (
             f"Laminate the channel layers to both faces of the constraint layer with a thin "
-            f"layer of uncured {body.name} over the {laminated:.0f} mm^2 of laminated faces; "
-            "then glue the feet under the supports.",
+            f"layer of uncured {body.name} brushed over the {laminated:.0f} mm^2 of laminated "
+            f"faces (about {mm3_to_ml(laminated * LAMINATION_COAT_MM):.1f} ml at "
+            f"{LAMINATION_COAT_MM:g} mm), channels aligned over their feed piercings, and let "
+            f"it cure ({body.cure_time_min:g} min); then glue the feet under the supports.",
             "3.1 step 12",
         ),
     ]

@@ -151,9 +151,13 @@ def test_steps_are_process_3_1(ms):
     assert [s.number for s in ms.steps] == list(range(1, len(ms.steps) + 1))
     sections = [int(s.section.removeprefix("3.1 step ")) for s in ms.steps]
     assert set(sections) == set(range(1, 13))  # every step of Process 3.1
-    # in its order, but for the film, laid on the first half of the pour (steps 5-7)
-    assert sections == [1, 2, 3, 4, 6, 7, 5, 6, 7, 8, 9, 10, 11, 12]
-    assert "thin layer" in ms.steps[-1].text and "mm^2" in ms.steps[-1].text
+    # in its order, but for the film, laid on the first half of the pour (steps 5-7), and the
+    # demolding the thesis leaves unsaid, after the channel layers cure (step 11)
+    assert sections == [1, 2, 3, 4, 6, 7, 5, 6, 7, 8, 9, 10, 11, 11, 12]
+    last = ms.steps[-1].text
+    assert "thin layer" in last and "mm^2" in last and "cure (240 min)" in last
+    assert "pattern plate off" in ms.steps[-2].text
+    assert "floor pocket" in ms.steps[-4].text  # the plates are laid before the pour
 
 
 def test_intrusion_fails_when_a_pattern_moves_2mm_into_the_cast(ms):
