@@ -307,13 +307,18 @@ def _steps(
     with_cores = [p.name for (p, _), k in zip(placed, placing, strict=True) if k == 0]
     steps = [
         *_premade_steps(premade),
-        (f"Mix and degas {cm.name} for the top half of the rubber core mold.", "3.3 step 1"),
         (
             "Print the core model solid (100 % infill, so that it sinks in the rubber), the "
             "plate and the frame. Stand the core model far faces down in the plate's recesses "
-            f"and the frame in the plate's rim; pour {mm3_to_ml(top_pour.volume_mm3):.1f} ml "
-            f"of {cm.name} around it, up to the {level} {_level(top_pour)} mm above the "
-            "plate, and let it cure (Fig. 3-11 A).",
+            "and the frame in the plate's rim.",
+            "3.3 step 2",
+        ),
+        # mixed once the mold is ready: the rubber's pot life runs from the mix
+        (f"Mix and degas {cm.name} for the top half of the rubber core mold.", "3.3 step 1"),
+        (
+            f"Pour {mm3_to_ml(top_pour.volume_mm3):.1f} ml of {cm.name} around the core "
+            f"model, up to the {level} {_level(top_pour)} mm above the plate, and let it cure "
+            "(Fig. 3-11 A).",
             "3.3 step 2",
         ),
         (

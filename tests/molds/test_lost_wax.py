@@ -85,7 +85,11 @@ def test_wax_mass_uses_beeswax_density(mold_set):
 def test_steps_numbered_with_wax_temperatures(mold_set):
     steps = mold_set.steps
     assert [s.number for s in steps] == list(range(1, len(steps) + 1))
-    assert len(steps) == 14  # Process 3.3 with the optional step 8, step 2 in two pours
+    # Process 3.3 with the optional step 8, step 2 as printing and two pours
+    assert len(steps) == 15
+    # the core mold is printed and set up before its rubber is mixed (pot life)
+    first_mix = next(i for i, s in enumerate(steps) if s.text.startswith("Mix and degas"))
+    assert steps[first_mix - 1].text.startswith("Print the core model")
     text = " ".join(s.text for s in steps)
     assert "63 degC" in text and "95 degC" in text
 
