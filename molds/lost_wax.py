@@ -178,8 +178,12 @@ def make(
         parts.append(
             MoldPart.from_assembled(w.name, w.core, "core", WAX, order=order.next(), notes=note)
         )
-    for solid, pull, cname, _ in rods:
-        side = next(c.side for c in actuator.chambers if c.name == cname)
+    for solid, pull, cname, port_names in rods:
+        chamber = next(c for c in actuator.chambers if c.name == cname)
+        side = chamber.side
+        # a rod through a passage leaves by its back hole; a blind rod by the inlet it entered
+        back = [q.name for q in chamber.ports if q.kind == "plug" and q.name in port_names]
+        way = "the back hole" if back else f"the {' and '.join(port_names)}"
         parts.append(
             MoldPart.from_assembled(
                 f"support-rod-{side}" if many else "support-rod",
@@ -188,7 +192,7 @@ def make(
                 ROD,
                 pull=pull,
                 order=order.next(),
-                notes="pulled out through the back hole after melt-out",
+                notes=f"pulled out through {way} after melt-out",
             )
         )
     for p, solid in embedded:

@@ -429,15 +429,29 @@ def _steps(
             "3.3 step 10",
         ),
         ("Cook out the remaining wax in boiling water.", "3.3 step 11"),
-        (
-            f"Prime the cavities through the open plug bores, then insert the "
-            f"{', '.join(p.name for p in plugs)} (thesis 4.5)."
-            if plugs
-            else "Plug the back hole(s) with silicone cord and adhesive (Fig. 3-11 H).",
-            "3.3 step 12",
-        ),
-        ("Glue silicone tubing into the inlet(s) (Fig. 3-11 H).", "3.3 step 13"),
     ]
+    back_holes = [q for c in actuator.chambers for q in c.ports if q.kind == "plug"]
+    if plugs:
+        steps.append(
+            (
+                f"Prime the cavities through the open plug bores, then insert the "
+                f"{', '.join(p.name for p in plugs)} (thesis 4.5).",
+                "3.3 step 12",
+            )
+        )
+    elif back_holes:  # a blind chamber has no outlet to plug
+        steps.append(
+            (
+                (
+                    "Plug the back hole"
+                    if len(back_holes) == 1
+                    else f"Plug the {len(back_holes)} back holes"
+                )
+                + " with silicone cord and adhesive (Fig. 3-11 H).",
+                "3.3 step 12",
+            )
+        )
+    steps.append(("Glue silicone tubing into the inlet(s) (Fig. 3-11 H).", "3.3 step 13"))
     return [Step(i + 1, text, section) for i, (text, section) in enumerate(steps)]
 
 

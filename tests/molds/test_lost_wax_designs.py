@@ -859,3 +859,17 @@ def test_the_pleat_core_molds_split_lies_above_the_floor_fillets(name, casts, re
     assert info.value.parameter == f"{name}.fillet"
     report = make_mold_set(m.build(m.params_class(**casts)), "lost-wax").report
     assert report.passed, [c.message for c in report.failures]
+
+
+def test_a_blind_chamber_has_no_back_hole_to_plug(cylindrical_set):
+    """The cylindrical channels are blind: their rods enter through the inlets and leave the
+    same way, and there is no back hole to plug (the sheet told both before)."""
+    ms = cylindrical_set
+    for side in ("agonist", "antagonist"):
+        assert ms.part(f"support-rod-{side}").notes == (
+            f"pulled out through the inlet-{side} after melt-out"
+        )
+    text = " ".join(s.text for s in ms.steps)
+    assert "back hole" not in text
+    assert ms.steps[-1].section == "3.3 step 13"
+    assert ms.steps[-2].section == "3.3 step 11"
