@@ -149,11 +149,24 @@ class PourSheet:
     cure_time_min: float | None
     notes: str = ""
 
+    @property
+    def weighed_total_g(self) -> float:
+        """The total as the sheet prints it: the sum of the parts and the filler at the 0.1 g
+        they are printed to, so the amounts weighed add up to it (2.45 + 2.45 g printed
+        "2.4 + 2.4" beside a total of "4.9" before); without parts, ``mix_total_g``."""
+        if not self.mix_g:
+            return round(self.mix_total_g, 1)
+        shown = [round(m, 1) for m in self.mix_g]
+        if self.filler is not None:
+            shown.append(round(self.filler.filler_g, 1))
+        return round(sum(shown), 1)
+
     def to_dict(self) -> dict[str, Any]:
         out = dict(self.__dict__)
         out["mix_ratio"] = list(self.mix_ratio) if self.mix_ratio is not None else None
         out["mix_g"] = list(self.mix_g)
         out["filler"] = self.filler.to_dict() if self.filler is not None else None
+        out["weighed_total_g"] = self.weighed_total_g
         return out
 
 
@@ -416,9 +429,9 @@ def _mix_text(p: PourSheet, overfill: float) -> str:
                 f"({f.mass_ratio:.3g}:1 rubber : filler by mass, mix density "
                 f"{f.density_kg_m3 / 1000:.3f} g/cm^3"
             )
-        text += f"; {p.mix_total_g:.1f} g in all, {pct} over the {p.mass_g:.1f} g cast)"
+        text += f"; {p.weighed_total_g:.1f} g in all, {pct} over the {p.mass_g:.1f} g cast)"
     else:
-        text = f"{p.mix_total_g:.1f} g of {p.material_name} ({p.mass_g:.1f} g cast + {pct})"
+        text = f"{p.weighed_total_g:.1f} g of {p.material_name} ({p.mass_g:.1f} g cast + {pct})"
     if p.pot_life_min is not None:
         text += f"; pot life {p.pot_life_min:g} min"
     return text
@@ -557,7 +570,7 @@ def build_markdown(sheet: BuildSheet) -> str:
         lines.append(
             f"| {p.order} | {p.name} | {p.stage} | {p.material_name} | {p.volume_ml:.2f} | "
             f"{p.density_kg_m3 / 1000:.3f} | {p.mass_g:.1f} | {a} | {b} | {fill} | "
-            f"{p.mix_total_g:.1f} | {_opt(p.pot_life_min)} | {_opt(p.cure_time_min)} |"
+            f"{p.weighed_total_g:.1f} | {_opt(p.pot_life_min)} | {_opt(p.cure_time_min)} |"
         )
     for p in sheet.pours:
         if p.filler is not None:

@@ -69,7 +69,7 @@ def build(spec_path, out_dir, assignments, fmt, force, as_json) -> None:
         for p in sheet.pours:
             click.echo(
                 f"  pour {p.order} {p.name}: {p.volume_ml:.1f} ml {p.material_name}, "
-                f"weigh out {p.mix_total_g:.1f} g"
+                f"weigh out {p.weighed_total_g:.1f} g"
             )
         click.echo(f"  print {sheet.print_volume_ml:.0f} ml ({sheet.print_mass_g:.0f} g PLA)")
         click.echo(f"  steps in {Path(out_dir) / 'BUILD.md'}")

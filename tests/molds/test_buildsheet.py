@@ -289,3 +289,41 @@ def test_pours_of_one_material_in_one_step_share_a_mix():
     (line,) = [n for s in sheet.steps for n in s.numbers if n.startswith("channel-layer-top + ")]
     both = by_name["channel-layer-top"].mix_total_g + by_name["channel-layer-bottom"].mix_total_g
     assert f"{both:.1f} g in all" in line
+
+
+@pytest.mark.parametrize(
+    ("morphology", "process"),
+    [
+        ("pleated", "lost-wax"),
+        ("ribbed", "lamination"),
+        ("cylindrical", "retractable-pin"),
+        ("cylindrical", "lost-wax"),
+    ],
+)
+def test_the_amounts_a_sheet_prints_add_up_to_its_total(morphology, process):
+    """What a technician weighs is the printed parts (and filler): their sum is the printed
+    total, in the mix lines and the pours table (the cylindrical sheets printed 2.4 + 2.4 g
+    beside 4.9 g, 3.2 + 3.2 beside 6.5)."""
+    m = get_morphology(morphology)
+    sheet = make_build_sheet(get_process(process).make(m.build(m.params_class())))
+    lines = [n for s in sheet.steps for n in s.numbers]
+    lines += build_markdown(sheet).splitlines()
+    checked = 0
+    for line in lines:
+        weigh = re.search(r"weigh ([\d.]+) g part A \+ ([\d.]+) g part B", line)
+        if weigh is None:
+            continue
+        parts = [float(weigh.group(1)), float(weigh.group(2))]
+        filler = re.search(r"stir in ([\d.]+) g", line)
+        parts += [float(filler.group(1))] if filler else []
+        total = float(re.search(r"; ([\d.]+) g in all", line).group(1))
+        assert round(sum(parts), 1) == pytest.approx(total, abs=1e-9), line
+        checked += 1
+    for p in sheet.pours:
+        if p.mix_g:
+            shown = sum(round(g, 1) for g in p.mix_g) + (
+                round(p.filler.filler_g, 1) if p.filler else 0.0
+            )
+            assert p.weighed_total_g == pytest.approx(round(shown, 1), abs=1e-9)
+            assert abs(p.weighed_total_g - p.mix_total_g) <= 0.1 + 1e-9
+    assert checked >= 1
