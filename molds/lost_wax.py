@@ -23,7 +23,8 @@ bore the actuator declares (:class:`~fabkit.actuators.base.Bore`) gets a pin pul
 mouth, or room left in the halves: the finger's slip-on socket is formed by an insert (Fig. 3-21
 f), the cylindrical segment's hollow core is held by a mandrel. The components in the actuator's
 pockets are placed before the pour that closes them (the finger's sensors, glued onto the film
-before the second pour, Fig. 3-21 d).
+before the second pour, Fig. 3-21 d); the wax is melted out of the first layer before that pour,
+so the sensors see neither the oven nor the boiling water (Fig. 3-21).
 """
 
 from __future__ import annotations
@@ -51,6 +52,7 @@ from .lost_wax_steps import (
     CORE_STAGE,
     ROD,
     WAX,
+    _closing_pour,
     _core_mold_stage,
     _rod_radius,
     _steps,
@@ -251,9 +253,14 @@ def make(
     notes += sinking_notes
     layers, finishing = _split_under(layers, floating)
     filler = getattr(actuator.params, "filler_material", None)
+    # the wax is melted out before the pour that embeds the sensors (lost_wax_steps._steps)
+    sensor_pour = min(_closing_pour(layers, sensors), default=None)
+    melted = tuple(p.name for p in parts if p.role == "core" or p.material == ROD)
     for i, layer in enumerate(layers):
         # a part laid on a cured pour is not in place yet while the pours under it go in
         laid_later = tuple(n for k, (_, laid) in finishing.items() if k > i for n in laid)
+        if sensor_pour is not None and i >= sensor_pour:
+            laid_later += melted
         material = layer[0][0].material
         names = ", ".join(p.name for p, _ in layer)
         when = "into the assembled mold" if i == 0 else "on top of the cured previous pour"

@@ -393,32 +393,7 @@ def _steps(
         ),
     ]
     closes = _closing_pour(layers, sensors)
-    for k, layer in enumerate(layers[1:], start=1):
-        m = get_material(layer[0][0].material)
-        ml = mm3_to_ml(sum(s.volume for _, s in layer))
-        glued = [p.name for (p, _), c in zip(sensors, closes, strict=True) if c == k]
-        laid = [p.name for (p, _), c in zip(placed, placing, strict=True) if c == k]
-        steps.append(
-            (
-                (f"Lay the {', '.join(laid)} on the cured layer. " if laid else "")
-                + (
-                    f"Glue the {' and '.join(glued)} into "
-                    f"{'their pockets' if len(glued) > 1 else 'its pocket'} on the cured "
-                    "layer (Fig. 3-21 d). "
-                    if glued
-                    else ""
-                )
-                + (
-                    f"Pour {ml:.1f} ml of {m.name} over the {' and '.join(finishing[k][1])} "
-                    f"to finish the {finishing[k][0]} and let it cure."
-                    if k in finishing
-                    else f"Pour {ml:.1f} ml of {m.name} on top of the cured pleats to form "
-                    f"the {layer[0][0].name} (Fig. 3-11 E)."
-                ),
-                "3.3 step 7" if k in finishing else "3.3 step 8",
-            )
-        )
-    steps += [
+    melt_out = [
         (
             "Remove the loose pieces and open the mold in the parts' withdraw order (Fig. 3-11 F).",
             "3.3 step 9",
@@ -430,6 +405,50 @@ def _steps(
         ),
         ("Cook out the remaining wax in boiling water.", "3.3 step 11"),
     ]
+    # sensors would go through the oven and the boiling water: the wax comes out of the first
+    # layer before the pour that embeds them, and the piece goes back into its mold (Fig. 3-21)
+    sensor_pour = min(closes, default=None)
+    for k, layer in enumerate(layers[1:], start=1):
+        m = get_material(layer[0][0].material)
+        ml = mm3_to_ml(sum(s.volume for _, s in layer))
+        glued = [p.name for (p, _), c in zip(sensors, closes, strict=True) if c == k]
+        laid_parts = [p for (p, _), c in zip(placed, placing, strict=True) if c == k]
+        films = [p.name for p in laid_parts if p.role == "film"]
+        laid = [p.name for p in laid_parts if not (glued and p.role == "film")]
+        if k == sensor_pour:
+            steps += melt_out
+            steps.append(
+                (
+                    "Put the rubber piece, its cavities empty, back into the mold and close it "
+                    "as before, without the wax core and the rod (Fig. 3-21).",
+                    "3.6.2.1",
+                )
+            )
+        steps.append(
+            (
+                (f"Lay the {', '.join(laid)} on the cured layer. " if laid else "")
+                + (
+                    f"Glue the {' and '.join(glued)} onto the {' and '.join(films)} (Fig. 3-21 "
+                    "d) and lay it, sensors up, on the cured layer (Fig. 3-21 e). "
+                    if glued and films
+                    else f"Glue the {' and '.join(glued)} onto the cured layer (Fig. 3-21 d). "
+                    if glued
+                    else ""
+                )
+                + (
+                    f"Pour {ml:.1f} ml of {m.name} over the {' and '.join(finishing[k][1])} "
+                    f"to finish the {finishing[k][0]} and let it cure."
+                    if k in finishing
+                    else f"Pour {ml:.1f} ml of {m.name} on top of the cured pleats to form "
+                    f"the {layer[0][0].name} and let it cure (Fig. 3-11 E)."
+                ),
+                "3.3 step 7" if k in finishing else "3.3 step 8",
+            )
+        )
+    if sensor_pour is None:
+        steps += melt_out
+    else:
+        steps.append(("Open the mold and take the part out (Fig. 3-21).", "3.3 step 9"))
     back_holes = [q for c in actuator.chambers for q in c.ports if q.kind == "plug"]
     if plugs:
         steps.append(

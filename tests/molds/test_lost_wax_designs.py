@@ -744,7 +744,11 @@ def test_the_steps_say_where_each_embedded_part_goes(name, with_cores, on_a_laye
     for part in with_cores:
         assert part in close and part not in laid
     for part in on_a_layer:
-        assert f"Lay the {part} on the cured layer" in laid and part not in close
+        # laid bare, or (the finger's film) with the sensors glued onto it first
+        assert f"Lay the {part} on the cured layer" in laid or (
+            f"onto the {part} (Fig. 3-21 d) and lay it, sensors up, on the cured layer" in laid
+        )
+        assert part not in close
     if not with_cores:
         assert "Lay the wax core(s) with their rods into" in close
 
@@ -873,3 +877,23 @@ def test_a_blind_chamber_has_no_back_hole_to_plug(cylindrical_set):
     assert "back hole" not in text
     assert ms.steps[-1].section == "3.3 step 13"
     assert ms.steps[-2].section == "3.3 step 11"
+
+
+def test_the_finger_sensors_go_in_after_the_wax_is_out(sets):
+    """Fig. 3-21: the wax is melted and cooked out of the first layer, the piece goes back into
+    its mold, and only then are the sensors glued onto the film and the base layer poured. The
+    sheet melted the wax out at the end, through the sensors (oven above 63 degC, boiling
+    water). The base-layer pour has no wax or rod in place."""
+    ms = sets["finger"]
+    text = [s.text for s in ms.steps]
+    glue = next(i for i, t in enumerate(text) if "Glue the bend-sensor and force-sensor" in t)
+    melt = next(i for i, t in enumerate(text) if t.startswith("Melt out the wax core"))
+    cook = next(i for i, t in enumerate(text) if t.startswith("Cook out"))
+    back = next(i for i, t in enumerate(text) if t.startswith("Put the rubber piece"))
+    assert melt < cook < back < glue
+    assert "onto the constraint-film" in text[glue] and "base-layer and let it cure" in text[glue]
+    assert not any(t.startswith("Melt out") for t in text[glue:])
+    base = next(p for p in ms.pours if p.name == "base-layer")
+    assert set(base.removed) == {"wax-core", "support-rod"}
+    body = next(p for p in ms.pours if p.name == "pleated-body")
+    assert body.removed == ()
