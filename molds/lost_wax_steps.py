@@ -412,9 +412,17 @@ def _steps(
         m = get_material(layer[0][0].material)
         ml = mm3_to_ml(sum(s.volume for _, s in layer))
         glued = [p.name for (p, _), c in zip(sensors, closes, strict=True) if c == k]
-        laid_parts = [p for (p, _), c in zip(placed, placing, strict=True) if c == k]
-        films = [p.name for p in laid_parts if p.role == "film"]
-        laid = [p.name for p in laid_parts if not (glued and p.role == "film")]
+        laid_here = [(p, s) for (p, s), c in zip(placed, placing, strict=True) if c == k]
+        films = [p.name for p, _ in laid_here if p.role == "film"]
+        laid = [p.name for p, _ in laid_here if not (glued and p.role == "film")]
+        # a part whose holes the rods run through is threaded over them, from above: whatever
+        # holds the rods' upper ends (the fish tail's rod bridge) comes off for it
+        threaded = [
+            p.name
+            for p, s in laid_here
+            if p.name in laid and any((Solid.hull_of([s]) & r[0]).volume > 0 for r in rods)
+        ]
+        holders = [n for n, *_ in pieces if "bridge" in n]
         if k == sensor_pour:
             steps += melt_out
             steps.append(
@@ -426,7 +434,22 @@ def _steps(
             )
         steps.append(
             (
-                (f"Lay the {', '.join(laid)} on the cured layer. " if laid else "")
+                (
+                    f"Lift off the {' and '.join(holders)}, thread the {', '.join(threaded)} "
+                    "over the rods by its holes, lay it on the cured layer and refit the "
+                    f"{' and '.join(holders)}. "
+                    if threaded and holders
+                    else f"Thread the {', '.join(threaded)} over the rods by its holes and lay "
+                    "it on the cured layer. "
+                    if threaded
+                    else ""
+                )
+                + (
+                    f"Lay the {', '.join(n for n in laid if n not in threaded)} on the cured "
+                    "layer. "
+                    if any(n not in threaded for n in laid)
+                    else ""
+                )
                 + (
                     f"Glue the {' and '.join(glued)} onto the {' and '.join(films)} (Fig. 3-21 "
                     "d) and lay it, sensors up, on the cured layer (Fig. 3-21 e). "

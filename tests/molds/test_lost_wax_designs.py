@@ -744,9 +744,12 @@ def test_the_steps_say_where_each_embedded_part_goes(name, with_cores, on_a_laye
     for part in with_cores:
         assert part in close and part not in laid
     for part in on_a_layer:
-        # laid bare, or (the finger's film) with the sensors glued onto it first
-        assert f"Lay the {part} on the cured layer" in laid or (
-            f"onto the {part} (Fig. 3-21 d) and lay it, sensors up, on the cured layer" in laid
+        # laid bare, threaded over the rods (the fish tail's head constraint), or with the
+        # sensors glued onto it first (the finger's film)
+        assert (
+            f"Lay the {part} on the cured layer" in laid
+            or f"thread the {part} over the rods by its holes, lay it on the cured layer" in laid
+            or f"onto the {part} (Fig. 3-21 d) and lay it, sensors up, on the cured layer" in laid
         )
         assert part not in close
     if not with_cores:
@@ -775,7 +778,14 @@ def test_a_sheet_nothing_holds_is_laid_on_the_cured_first_pour(sets):
     assert "head-constraint" in lower.removed and "head-constraint" not in upper.removed
     text = [s.text for s in ms.steps]
     assert any("up to the underside of the head-constraint" in t for t in text)
-    assert any(t.startswith("Lay the head-constraint on the cured layer") for t in text)
+    # its inlet holes are threaded over the rods, which the rod bridge holds from above
+    assert any(
+        t.startswith(
+            "Lift off the rod-bridge, thread the head-constraint over the rods by its holes, "
+            "lay it on the cured layer and refit the rod-bridge."
+        )
+        for t in text
+    )
     # what nothing holds: the head constraint, not the clamped centre constraint
     parts = ms.assembled_parts()
     rods = [parts[n] for n in parts if n.startswith("support-rod")]
