@@ -61,6 +61,11 @@ def print_transform(solid_assembled: Solid, orientation: str | np.ndarray) -> np
     return mat
 
 
+#: Roles of an actuator's parts that are not cast in: removable plugs, inserted after melt-out
+#: and priming (thesis 4.5).
+AFTER_CAST_ROLES = ("plug",)
+
+
 @dataclass(frozen=True, eq=False)
 class MoldPart:
     """One object of a mold set (printed mold, wax core, rod, silicone core mold, ...).

@@ -22,7 +22,7 @@ from fabkit.errors import ValidationError
 from fabkit.materials import Material, get_material, mix_masses
 from fabkit.units import mm3_to_ml
 
-from .base import MoldPart, MoldSet, Step
+from .base import AFTER_CAST_ROLES, MoldPart, MoldSet, Step
 from .build_preview import (
     ASSEMBLED_PNG,
     CAST_COLOR,
@@ -348,6 +348,33 @@ def _sheet_part(p: MoldPart) -> SheetPart:
     )
 
 
+#: The stage the build sheet names for the actuator's parts put in after casting
+#: (:data:`~fabkit.molds.base.AFTER_CAST_ROLES`: the fish tail's priming plugs).
+AFTER_CAST_STAGE = "after-cast"
+
+
+def _after_cast_parts(ms: MoldSet) -> tuple[SheetPart, ...]:
+    held = {p.name for p in ms.parts}
+    out = []
+    for part in getattr(ms.actuator, "parts", ()):
+        if part.role not in AFTER_CAST_ROLES or part.name in held:
+            continue
+        mat = _known_material(part.material)
+        volume = part.solid.volume
+        out.append(
+            SheetPart(
+                part.name,
+                AFTER_CAST_STAGE,
+                part.role,
+                mat.key if mat is not None else part.material,
+                mm3_to_ml(volume),
+                _grams(volume, mat.density_kg_m3) if mat is not None else None,
+                tuple(float(v) for v in part.solid.extents),
+            )
+        )
+    return tuple(out)
+
+
 def is_printed(p: MoldPart) -> bool:
     """Whether a mold-set part is 3D printed (a plastic part of a printed role)."""
     mat = _known_material(p.material)
@@ -396,7 +423,7 @@ def make_build_sheet(
         _sheet_part(p)
         for p in ms.parts
         if not is_printed(p) and p.role in ("insert", "film", "support")
-    )
+    ) + _after_cast_parts(ms)
     steps = _annotate_steps(ms.steps, pours, tuple(cores), overfill)
     morphology = getattr(ms.actuator, "morphology", None) or ms.design
     return BuildSheet(

@@ -38,7 +38,16 @@ from fabkit.actuators.base import Actuator, Bore, Chamber
 from fabkit.errors import ValidationError
 from fabkit.solid import DEFAULT_SEGMENTS, Solid
 
-from .base import CAST_STAGE, PRINT_MATERIAL, MoldPart, MoldSet, OpenFace, Pour, box_corners
+from .base import (
+    AFTER_CAST_ROLES,
+    CAST_STAGE,
+    PRINT_MATERIAL,
+    MoldPart,
+    MoldSet,
+    OpenFace,
+    Pour,
+    box_corners,
+)
 from .core_layout import core_mold_layout, pour_openings
 from .features import (
     MoldFeatures,
@@ -69,8 +78,6 @@ POURED_ROLES = ("soft-body", "constraint-layer", "inner-layer")
 #: The wax is cut this much wider than the rod (mm), well below a printer's resolution.
 WAX_ROD_GAP_MM = 0.01
 
-#: Part roles not cast in: removable plugs, inserted after melt-out and priming (thesis 4.5).
-AFTER_CAST_ROLES = ("plug",)
 
 #: A film is a sheet when its thickness is at most this fraction of its smaller other extent.
 SHEET_RATIO = 0.05

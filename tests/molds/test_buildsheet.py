@@ -327,3 +327,20 @@ def test_the_amounts_a_sheet_prints_add_up_to_its_total(morphology, process):
             assert p.weighed_total_g == pytest.approx(round(shown, 1), abs=1e-9)
             assert abs(p.weighed_total_g - p.mix_total_g) <= 0.1 + 1e-9
     assert checked >= 1
+
+
+def test_the_priming_plugs_are_listed_among_the_other_parts(tail_ms):
+    """The fish tail's plugs go in after casting (thesis 4.5): a step inserts them, so the
+    parts list names them with their tubing and size (no table did)."""
+    sheet = make_build_sheet(tail_ms)
+    plugs = {p.name: p for p in sheet.other_parts if p.role == "plug"}
+    assert set(plugs) == {"plug-agonist", "plug-antagonist"}
+    p = tail_ms.actuator.params
+    for plug in plugs.values():
+        assert plug.stage == "after-cast" and plug.material == p.plug_material
+        assert sorted(plug.extents_mm) == pytest.approx(
+            sorted([p.plug_length, p.plug_diameter, p.plug_diameter]), abs=0.05
+        )
+    md = build_markdown(sheet)
+    assert "| plug-agonist | after-cast | plug |" in md
+    assert any("insert the plug-agonist, plug-antagonist" in s.text for s in sheet.steps)
