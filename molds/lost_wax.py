@@ -170,6 +170,14 @@ def make(
     halves, pieces, z_split = _outer_mold(
         cast, wax, rods, embedded + sensors, actuator, layout, f, segments
     )
+    # where the halves meet, in words: the split frame's z is no axis of the files when the
+    # cast is poured on end (the fish tail's halves part along y)
+    if layout.sheet is not None:
+        split_words = f"through the {layout.sheet}'s mid-plane"
+    elif rods:
+        split_words = "through the support rods' axes"
+    else:
+        split_words = f"at z = {z_split:.2f} mm"
     for name, solid, pull, note in pieces:
         parts.append(
             MoldPart.from_assembled(
@@ -311,7 +319,7 @@ def make(
         wax_poured,
         rods,
         core_pours,
-        z_split,
+        split_words,
         pieces,
         plugs,
         sensors,

@@ -268,7 +268,7 @@ def _steps(
     wax,
     rods,
     core_pours,
-    z_split,
+    split_words,
     pieces,
     plugs,
     sensors,
@@ -375,7 +375,7 @@ def _steps(
                 if pieces
                 else " into the core seats of one mold half,"
             )
-            + f" close the other half (split at z = {z_split:.2f} mm) on the alignment keys and "
+            + f" close the other half (split {split_words}) on the alignment keys and "
             "clamp the ears with screws (Fig. 3-11 C, 3-12 C).",
             "3.3 step 5",
         ),

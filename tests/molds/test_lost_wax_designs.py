@@ -907,3 +907,15 @@ def test_the_finger_sensors_go_in_after_the_wax_is_out(sets):
     assert set(base.removed) == {"wax-core", "support-rod"}
     body = next(p for p in ms.pours if p.name == "pleated-body")
     assert body.removed == ()
+
+
+@pytest.mark.parametrize(
+    ("name", "words"),
+    [("fish_tail", "centre-constraint's mid-plane"), ("finger", "support rods' axes")],
+)
+def test_the_steps_say_where_the_halves_split_in_words(sets, name, words):
+    """The fish tail's halves part along y, through its centre film: "split at z = 0.00 mm"
+    (the split frame's height) named no axis of its files."""
+    text = next(s.text for s in sets[name].steps if "close the other half" in s.text)
+    assert f"(split through the {words})" in text
+    assert "split at z" not in text
