@@ -149,7 +149,7 @@ def make(
                 solid,
                 "support",
                 PRINT_MATERIAL,
-                notes="printed constraint support (Fig. 3-8 d); embedded at the segment's end",
+                notes="printed constraint support (Fig. 3-8 d) against the segment's end face",
             )
         )
     parts.append(
@@ -303,6 +303,10 @@ def make(
             "constraint layer, the channel layers are placed by lamination.piece_placements",
             "the film is cut to the design's outline; with film_margin > 0 it does not reach "
             "the supports, so the constraint layer is poured in two, under and over it",
+            "the supports are not embedded, as in Process 3.1 (film through them): they meet "
+            "the layer's end faces, held by the supply lines through the base support and by "
+            "the feet; Ecoflex does not bond to PLA: prime their inner faces with a silicone "
+            "primer before the first pour, or they come off at demolding",
         ),
     )
 
@@ -399,7 +403,7 @@ def _steps(actuator, pieces, chambers, supports, tubes, layer_pours) -> list[Ste
         ),
         (
             f"Mix and degas {body.name}; pour {over_ml:.1f} ml over the film and the line, "
-            "embedding them and the supports.",
+            "embedding them, up to the supports' inner faces.",
             "3.1 step 7",
         ),
         (
