@@ -27,7 +27,7 @@ def processes(as_json: bool) -> None:
     if as_json:
         emit_json(rows)
         return
-    accepts = {r["name"]: ", ".join(r["accepts"]).replace("*", "any design") for r in rows}
+    accepts = {r["name"]: ", ".join(r["accepts"]).replace("*", "ported designs") for r in rows}
     width = max(len(a) for a in accepts.values())
     for r in rows:
         state = "" if r["available"] else "  (not available yet)"
