@@ -29,7 +29,8 @@ FEATURE_PREFIX = "mold."
 @json_option
 def build(spec_path, out_dir, assignments, fmt, force, as_json) -> None:
     """Build the fabrication package of SPEC (default: the thesis' pleated gripper by lost wax):
-    actuator/, molds/ (verified), BUILD.md with previews, summaries.
+    actuator/, molds/ (verified) and BUILD.md with previews when the design is cast (a printed
+    part such as the hand has neither), summaries.
 
     Mold features take --set mold.KEY=VALUE (e.g. mold.wall=4mm)."""
     from fabkit import spec
