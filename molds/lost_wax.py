@@ -338,7 +338,12 @@ def make(
         cast_placement=to_pour,
         chambers=chambers,
         core_spaces=tuple(core_spaces),
-        pours=tuple(pours),
+        # numbered 1.. in the order they are made: the parts made beforehand in the tray first
+        # (all three of the cylindrical segment's tray pours were "#0")
+        pours=tuple(
+            replace(q, order=i)
+            for i, q in enumerate(sorted(pours, key=lambda q: (q.order, q.name)), start=1)
+        ),
         open_faces=tuple(open_faces),
         steps=tuple(steps),
         features=f,

@@ -919,3 +919,12 @@ def test_the_steps_say_where_the_halves_split_in_words(sets, name, words):
     text = next(s.text for s in sets[name].steps if "close the other half" in s.text)
     assert f"(split through the {words})" in text
     assert "split at z" not in text
+
+
+def test_pours_are_numbered_in_the_order_they_are_made(cylindrical_set):
+    """The parts made beforehand in the tray come first; every pour has its own number (the
+    cylindrical segment's three tray pours were all #0, and so were their file prefixes)."""
+    pours = sorted(cylindrical_set.pours, key=lambda p: p.order)
+    assert [p.order for p in pours] == list(range(1, len(pours) + 1))
+    stages = [p.stage for p in pours]
+    assert stages[:3] == ["premade-tray"] * 3 and stages[-1] == "cast"
