@@ -364,10 +364,14 @@ def _steps(actuator, pieces, chambers, supports, tubes, layer_pours) -> list[Ste
     lower = [t.name for t, _, env in tubes if float(env.bounds[1][2]) <= split + 1e-9]
     upper = [t.name for t, _, _ in tubes if t.name not in lower]
     line = f"{p.supply_tube_od:g}/{p.supply_tube_id:g} mm silicone tubing"
+    # the printed plate's own size (its clearance to the tray and its seat in the floor
+    # included), not the segment's width and layer thickness
+    ext = sorted((float(v) for v in supports[0][1].extents), reverse=True)
+    support_size = " x ".join(f"{v:.1f}" for v in ext)
     steps = [
         (
-            f"Print the {len(supports)} constraint supports ({p.width:g} x "
-            f"{p.constraint_thickness:g} mm, one at each end of the segment).",
+            f"Print the {len(supports)} constraint supports ({support_size} mm, one at each end "
+            "of the segment).",
             "3.1 step 1",
         ),
         ("Print the constraint-layer tray.", "3.1 step 2"),

@@ -328,6 +328,11 @@ def make(
         placed=embedded,
         premade=trays.pours,
         finishing=finishing,
+        opening=tuple(
+            q.name
+            for q in sorted(parts, key=lambda q: q.withdraw_order)
+            if q.stage == CAST_STAGE and q.role == "mold" and q.withdraw_order > 0
+        ),
     )
     return MoldSet(
         design=actuator.morphology,

@@ -278,6 +278,7 @@ def _steps(
     placed=(),
     premade=(),
     finishing=None,
+    opening=(),
 ) -> list[Step]:
     """Process 3.3 steps 1-13 with this design's materials and quantities (``wax`` as poured).
     ``shaved``: a core has a pour flat to shave off first; ``wells`` counts the pockets
@@ -286,7 +287,8 @@ def _steps(
     the cured layer under a later pour (:func:`_placing_pour`); ``premade`` the pours of the
     parts made beforehand in the tray (molds.trays); ``finishing`` maps a later layer's index
     to the part it finishes and the parts laid on the layer under it (a pour split under a
-    sheet nothing holds: lost_wax._split_under)."""
+    sheet nothing holds: lost_wax._split_under); ``opening`` names the mold's parts in the
+    order they come off the cast (their withdraw order)."""
     finishing = finishing or {}
     bw = get_material(WAX)
     cm = get_material(CORE_MOLD_MATERIAL)
@@ -395,7 +397,11 @@ def _steps(
     closes = _closing_pour(layers, sensors)
     melt_out = [
         (
-            "Remove the loose pieces and open the mold in the parts' withdraw order (Fig. 3-11 F).",
+            (
+                f"Open the mold: remove the {', '.join(opening)}, in that order (Fig. 3-11 F)."
+                if opening
+                else "Remove the loose pieces and open the mold (Fig. 3-11 F)."
+            ),
             "3.3 step 9",
         ),
         (

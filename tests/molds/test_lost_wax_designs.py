@@ -928,3 +928,14 @@ def test_pours_are_numbered_in_the_order_they_are_made(cylindrical_set):
     assert [p.order for p in pours] == list(range(1, len(pours) + 1))
     stages = [p.stage for p in pours]
     assert stages[:3] == ["premade-tray"] * 3 and stages[-1] == "cast"
+
+
+def test_the_opening_step_names_the_mold_parts_in_withdraw_order(sets):
+    """The order the withdrawal check proves was only in the manifest."""
+    ms = sets["fish_tail"]
+    text = next(s.text for s in ms.steps if s.text.startswith("Open the mold: remove the"))
+    mold = sorted(
+        (p for p in ms.stage_parts("cast") if p.role == "mold" and p.withdraw_order > 0),
+        key=lambda p: p.withdraw_order,
+    )
+    assert f"remove the {', '.join(p.name for p in mold)}, in that order" in text
