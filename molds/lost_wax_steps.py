@@ -465,11 +465,12 @@ def _steps(
                     else ""
                 )
                 + (
-                    f"Pour {ml:.1f} ml of {m.name} over the {' and '.join(finishing[k][1])} "
-                    f"to finish the {finishing[k][0]} and let it cure."
+                    f"Mix and degas {m.name}; pour {ml:.1f} ml over the "
+                    f"{' and '.join(finishing[k][1])} to finish the {finishing[k][0]} and let it "
+                    "cure."
                     if k in finishing
-                    else f"Pour {ml:.1f} ml of {m.name} on top of the cured pleats to form "
-                    f"the {layer[0][0].name} and let it cure (Fig. 3-11 E)."
+                    else f"Mix and degas {m.name}; pour {ml:.1f} ml on top of the cured pleats to "
+                    f"form the {layer[0][0].name} and let it cure (Fig. 3-11 E)."
                 ),
                 "3.3 step 7" if k in finishing else "3.3 step 8",
             )
