@@ -43,6 +43,7 @@ __all__ = [
     "EXPLODED_PNG",
     "EXPLODE_FRACTION",
     "G_PER_KG_M3_MM3",
+    "MIN_OVERFILL_G",
     "MOLD_ALPHA",
     "OVERFILL",
     "PRINTED_KIND",
@@ -62,6 +63,7 @@ __all__ = [
     "filler_mix",
     "is_printed",
     "make_build_sheet",
+    "overfill_g",
     "preview_pngs",
 ]
 
@@ -69,6 +71,17 @@ __all__ = [
 #: what stays on the cup walls and the stirrer, the last of a pour that will not leave the cup, and
 #: degassing losses, for hand-mixed pours of 5-1000 g (our choice, a common casting allowance).
 OVERFILL = 0.10
+#: The least extra mix of a pour (g), when there is an overfill at all: what the cup walls and
+#: the stirrer keep does not shrink with the batch, and 10 % of the cylindrical segment's 2.1 g
+#: core-mold half is 0.2 g. Our choice.
+MIN_OVERFILL_G = 1.0
+
+
+def overfill_g(mass_g: float, overfill: float) -> float:
+    """Extra mix for a pour of ``mass_g``: ``overfill`` of it, at least :data:`MIN_OVERFILL_G`
+    (none when ``overfill`` is 0)."""
+    return max(overfill * mass_g, MIN_OVERFILL_G) if overfill > 0 else 0.0
+
 
 #: Kg/m^3 x mm^3 -> g.
 G_PER_KG_M3_MM3 = 1e-6
@@ -129,7 +142,7 @@ class PourSheet:
     """One pour: cast volume and mass (at the mix density), and what to weigh out.
 
     ``mix_g`` is ``(part A, part B)`` of the rubber (empty for a one-part material such as wax);
-    with a ``filler`` they are the rubber share. ``mix_total_g`` = mass x (1 + overfill) =
+    with a ``filler`` they are the rubber share. ``mix_total_g`` = mass + :func:`overfill_g` =
     sum of the mix parts (+ filler).
     """
 
@@ -298,7 +311,8 @@ def _pour_sheet(ms: MoldSet, pour, overfill: float, target: float | None) -> Pou
     filled = _filler_of(ms, pour.material)
     volume = pour.volume_mm3
     density = pour_density_kg_m3(ms, pour, target)
-    total = _grams(volume, density) * (1 + overfill)
+    cast_g = _grams(volume, density)
+    total = cast_g + overfill_g(cast_g, overfill)
     filler = None
     if filled is not None:
         filler = filler_mix(total, mat, filled[0], **_mix_by(filled, target))
@@ -442,7 +456,8 @@ def make_build_sheet(
 
 
 def _mix_text(p: PourSheet, overfill: float) -> str:
-    pct = f"{100 * overfill:g} %"
+    extra = p.mix_total_g - p.mass_g
+    pct = f"{100 * overfill:g} %" if extra <= overfill * p.mass_g + 1e-9 else f"{extra:.1f} g"
     if p.mix_g:
         ratio = ":".join(f"{r:g}" for r in p.mix_ratio)
         text = (
@@ -584,7 +599,8 @@ def build_markdown(sheet: BuildSheet) -> str:
         "",
         "## Pours",
         "",
-        f"Mix masses include a {pct} overfill (cup walls, stirrer, degassing).",
+        f"Mix masses include a {pct} overfill, at least {MIN_OVERFILL_G:g} g a pour (cup walls, "
+        "stirrer, degassing).",
         "",
         "| # | pour | stage | material | volume [ml] | density [g/cm^3] | mass [g] | "
         "part A [g] | part B [g] | filler [g] | total to mix [g] | pot life [min] | "

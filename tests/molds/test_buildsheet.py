@@ -18,6 +18,7 @@ from fabkit.molds import Pour, get_process
 from fabkit.molds.buildsheet import (
     ASSEMBLED_PNG,
     EXPLODED_PNG,
+    MIN_OVERFILL_G,
     OVERFILL,
     build_markdown,
     explode_distance,
@@ -53,10 +54,12 @@ def tail_ms():
 
 
 def _check_mix(p, overfill):
-    """Mix parts (+ filler) sum to the cast mass x (1 + overfill) and follow the ratio."""
+    """Mix parts (+ filler) sum to the cast mass plus the overfill (a share of it, at least
+    MIN_OVERFILL_G) and follow the ratio."""
     filler = p.filler.filler_g if p.filler is not None else 0.0
-    assert sum(p.mix_g) + filler == pytest.approx(p.mass_g * (1 + overfill), rel=1e-12)
-    assert p.mix_total_g == pytest.approx(p.mass_g * (1 + overfill), rel=1e-12)
+    extra = max(p.mass_g * overfill, MIN_OVERFILL_G) if overfill > 0 else 0.0
+    assert sum(p.mix_g) + filler == pytest.approx(p.mass_g + extra, rel=1e-12)
+    assert p.mix_total_g == pytest.approx(p.mass_g + extra, rel=1e-12)
     a, b = p.mix_ratio
     assert p.mix_g[0] / p.mix_g[1] == pytest.approx(a / b, rel=1e-12)
 
@@ -344,3 +347,27 @@ def test_the_priming_plugs_are_listed_among_the_other_parts(tail_ms):
     md = build_markdown(sheet)
     assert "| plug-agonist | after-cast | plug |" in md
     assert any("insert the plug-agonist, plug-antagonist" in s.text for s in sheet.steps)
+
+
+def test_a_small_pour_gets_the_least_overfill():
+    """10 % of the cylindrical lost-wax core mold's 2.1 g top half is 0.2 g, less than a cup
+    and stirrer keep: every rubber pour gets at least MIN_OVERFILL_G extra, and the sheet
+    says so in grams where the share is less."""
+    m = get_morphology("cylindrical")
+    sheet = make_build_sheet(get_process("lost-wax").make(m.build(m.params_class())))
+    small = [p for p in sheet.pours if p.mix_g and p.mass_g * OVERFILL < MIN_OVERFILL_G]
+    assert small, "the cylindrical lost-wax set has pours under 10 g"
+    for p in sheet.pours:
+        assert p.mix_total_g - p.mass_g >= min(MIN_OVERFILL_G, p.mass_g * OVERFILL) - 1e-12
+        assert p.mix_total_g - p.mass_g >= MIN_OVERFILL_G - 1e-12
+    by_name = {p.name: p for p in sheet.pours}
+    lines = [n for s in sheet.steps for n in s.numbers if ": weigh" in n]
+    for p in small:
+        # alone or in a batch mixed at once (the endplates), whose extras add up
+        line = next(n for n in lines if p.name in n.split(": ")[0].split(" + "))
+        batch = [by_name[q] for q in line.split(": ")[0].split(" + ")]
+        extra = sum(q.mix_total_g - q.mass_g for q in batch)
+        mass = sum(q.mass_g for q in batch)
+        assert f"{extra:.1f} g over the {mass:.1f} g cast" in line, line
+    big = make_build_sheet(get_process("lost-wax").make(m.build(m.params_class())), overfill=0.0)
+    assert all(p.mix_total_g == pytest.approx(p.mass_g) for p in big.pours)
