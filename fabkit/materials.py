@@ -30,6 +30,7 @@ from fabkit.suggest import did_you_mean
 __all__ = [
     "FIT_MODELS",
     "KINDS",
+    "MIX_RATIO_BASES",
     "HyperelasticFit",
     "Material",
     "all_materials",
@@ -42,6 +43,8 @@ logger = logging.getLogger(__name__)
 
 KINDS: tuple[str, ...] = ("elastomer", "wax", "plastic", "filler", "composite", "metal")
 FIT_MODELS: tuple[str, ...] = ("neo-hookean", "mooney-rivlin", "yeoh", "ogden")
+#: What a data sheet's two-part ratio is given by, when not by mass (``mix_ratio_basis``).
+MIX_RATIO_BASES: tuple[str, ...] = ("volume",)
 
 # field name -> True when the value is numeric (and therefore needs a source)
 _FIELDS: dict[str, bool] = {
@@ -50,6 +53,7 @@ _FIELDS: dict[str, bool] = {
     "density_kg_m3": True,
     "shore": False,
     "mix_ratio_by_mass": True,
+    "mix_ratio_basis": False,
     "pot_life_min": True,
     "cure_time_min": True,
     "tensile_strength_pa": True,
@@ -145,6 +149,9 @@ class Material:
     density_kg_m3: float
     shore: str | None = None
     mix_ratio_by_mass: tuple[float, float] | None = None
+    #: None: the data sheet's ratio is by mass (or either); "volume": it gives a volume ratio
+    #: only, which ``mix_ratio_by_mass`` takes by mass on the assumption of equal part densities
+    mix_ratio_basis: str | None = None
     pot_life_min: float | None = None
     cure_time_min: float | None = None
     tensile_strength_pa: float | None = None
@@ -337,6 +344,11 @@ def _material_from_mapping(
         if fld not in values and data.get(fld) is None:
             raise _fail(key, f"sources.{fld}", "cites a field the material does not set")
 
+    basis = data.get("mix_ratio_basis")
+    if basis is not None and basis not in MIX_RATIO_BASES:
+        raise _fail(key, "mix_ratio_basis", f"must be one of {', '.join(MIX_RATIO_BASES)}", basis)
+    if basis is not None and "mix_ratio_by_mass" not in values:
+        raise _fail(key, "mix_ratio_basis", "needs a mix_ratio_by_mass", basis)
     shore = data.get("shore")
     if shore is not None and (not isinstance(shore, str) or not _SHORE_RE.match(shore)):
         raise _fail(key, "shore", "expected e.g. '00-30', '15A' or '80D'", shore)
@@ -362,6 +374,7 @@ def _material_from_mapping(
         name=name.strip(),
         kind=kind,
         shore=shore,
+        mix_ratio_basis=basis,
         hyperelastic=fits,
         sources=MappingProxyType(sources),
         notes=notes.strip(),

@@ -460,9 +460,15 @@ def _mix_text(p: PourSheet, overfill: float) -> str:
     pct = f"{100 * overfill:g} %" if extra <= overfill * p.mass_g + 1e-9 else f"{extra:.1f} g"
     if p.mix_g:
         ratio = ":".join(f"{r:g}" for r in p.mix_ratio)
+        basis = get_material(p.material).mix_ratio_basis
         text = (
             f"weigh {p.mix_g[0]:.1f} g part A + {p.mix_g[1]:.1f} g part B of {p.material_name} "
             f"({ratio} by mass"
+            + (
+                f": the data sheet gives {ratio} by {basis}, weighed here at equal part densities"
+                if basis is not None
+                else ""
+            )
         )
         if p.filler is not None:
             f = p.filler

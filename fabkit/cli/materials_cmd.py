@@ -80,6 +80,8 @@ def show_cmd(name: str, as_json: bool) -> None:
         if value is None:
             continue
         text = f"{value[0]:g}:{value[1]:g}" if field == "mix_ratio_by_mass" else f"{value:g}"
+        if field == "mix_ratio_by_mass" and m.mix_ratio_basis is not None:
+            unit += f" (the data sheet's is by {m.mix_ratio_basis}; equal part densities taken)"
         rows.append((field, f"{text} {unit}"))
     for fit in m.hyperelastic:
         coeffs = ", ".join(f"{k}={v:g}" for k, v in fit.coefficients.items())

@@ -63,6 +63,12 @@ source = "[TB]"
 """
 
 
+def parse_materials_round_trip(material: Material) -> Material:
+    from fabkit.materials import _material_from_mapping
+
+    return _material_from_mapping(material.key, material.to_dict())
+
+
 def by_key() -> dict[str, Material]:
     return {m.key: m for m in all_materials()}
 
@@ -180,6 +186,12 @@ def test_beeswax_temperatures_from_thesis() -> None:
 def test_mix_ratios() -> None:
     assert get_material("sorta-clear-40").mix_ratio_by_mass == (10.0, 1.0)
     assert get_material("ecoflex-00-30").mix_ratio_by_mass == (1.0, 1.0)
+    # the Mold Star data sheets give 1A:1B by volume only; Ecoflex's by weight (or volume)
+    assert get_material("mold-star-30").mix_ratio_basis == "volume"
+    assert get_material("mold-star-15").mix_ratio_basis == "volume"
+    assert get_material("ecoflex-00-30").mix_ratio_basis is None
+    again = parse_materials_round_trip(get_material("mold-star-30"))
+    assert again.mix_ratio_basis == "volume"
 
 
 @pytest.mark.parametrize("total", [0.001, 0.25, 3.7])
@@ -271,6 +283,16 @@ def test_parse_minimal_document() -> None:
         (lambda t: t.replace('source = "[TB]"', 'source = ""'), "source"),
         (lambda t: t.replace('kind = "elastomer"', 'kind = "elastomer"\nshore = "hard"'), "shore"),
         (lambda t: t.replace("[1.0, 1.0]", "[1.0, 0.0]"), "mix_ratio_by_mass"),
+        (
+            lambda t: t.replace("[1.0, 1.0]", '[1.0, 1.0]\nmix_ratio_basis = "weight"'),
+            "mix_ratio_basis",
+        ),
+        (  # a basis with no ratio to qualify
+            lambda t: t.replace(
+                "mix_ratio_by_mass = [1.0, 1.0]", 'mix_ratio_basis = "volume"'
+            ).replace('"density_kg_m3, mix_ratio_by_mass"', "density_kg_m3"),
+            "mix_ratio_basis",
+        ),
     ],
 )
 def test_validation_names_material_and_field(edit, culprit: str) -> None:  # type: ignore[no-untyped-def]

@@ -371,3 +371,11 @@ def test_a_small_pour_gets_the_least_overfill():
         assert f"{extra:.1f} g over the {mass:.1f} g cast" in line, line
     big = make_build_sheet(get_process("lost-wax").make(m.build(m.params_class())), overfill=0.0)
     assert all(p.mix_total_g == pytest.approx(p.mass_g) for p in big.pours)
+
+
+def test_a_volume_ratio_is_said_to_be_weighed_at_equal_densities(pleated_sheet):
+    """Mold Star's data sheet gives 1A:1B by volume; the sheet weighs it 1:1 and says so."""
+    line = next(n for s in pleated_sheet.steps for n in s.numbers if "Mold Star 30 (1:1" in n)
+    assert "1:1 by mass: the data sheet gives 1:1 by volume, weighed here at equal part" in line
+    eco = [n for s in pleated_sheet.steps for n in s.numbers if "Ecoflex" in n]
+    assert all("data sheet" not in n for n in eco)
