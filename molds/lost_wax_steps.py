@@ -33,6 +33,8 @@ BOSS_MM = 1.0
 RIM_MM = 3.0
 #: A rod lies level in the core mold when its ends differ in height by at most this (mm).
 LEVEL_ROD_TOL_MM = 1e-3
+#: The most heights :func:`_widest_level` slices a rodless core at (each slice costs ~1 ms).
+MAX_SPLIT_LEVELS = 400
 #: A rubber core-mold top half thinner than this (mm) gets a handling caution in the steps
 #: (peel it, do not lift it by an edge). Our choice, a handling rule and not a data-sheet
 #: value: the default pleated, finger and fish-tail top halves are 10.8-17 mm thick, the
@@ -197,6 +199,8 @@ def _widest_level(cores: Solid) -> float:
     at the underside, the top half held a lying channel's lower half (withdrawal, 8.6 mm^3 at
     cylindrical channel_length = 5.7 mm, too short for a blind rod)."""
     levels = np.unique(np.round(cores.arrays()[0][:, 2], 6))
+    if len(levels) > MAX_SPLIT_LEVELS:  # a finely faceted core: evenly spaced among its heights
+        levels = levels[np.linspace(0, len(levels) - 1, MAX_SPLIT_LEVELS).round().astype(int)]
     areas = np.array([cores.manifold.slice(float(z)).area() for z in levels])
     return float(levels[int(np.argmax(areas >= areas.max() * (1.0 - 1e-9)))])
 

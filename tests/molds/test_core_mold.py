@@ -196,3 +196,15 @@ def _tilt(angle: float) -> np.ndarray:
     c, s = np.cos(angle), np.sin(angle)
     mat[:3, :3] = [[c, 0, -s], [0, 1, 0], [s, 0, c]]
     return mat
+
+
+def test_the_widest_level_of_a_lying_cylinder_is_its_axis_and_of_a_box_its_underside():
+    from fabkit.molds.lost_wax_steps import MAX_SPLIT_LEVELS, _widest_level
+
+    lying = Solid.cylinder(1.4, 6.0, axis="x", base=(0.0, 0.0, 11.5), segments=48)
+    assert _widest_level(lying) == pytest.approx(11.5, abs=1e-6)
+    box = Solid.box_between((0.0, 0.0, 2.0), (5.0, 3.0, 7.0))
+    assert _widest_level(box) == pytest.approx(2.0, abs=1e-6)
+    # a finely faceted core is sliced at MAX_SPLIT_LEVELS heights, still close to its axis
+    fine = Solid.cylinder(1.4, 6.0, axis="x", base=(0.0, 0.0, 11.5), segments=2 * MAX_SPLIT_LEVELS)
+    assert _widest_level(fine) == pytest.approx(11.5, abs=0.02)
