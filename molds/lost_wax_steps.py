@@ -374,6 +374,9 @@ def _steps(
                 if shaved
                 else ""
             )
+            # the halves' walls slide on the cast with little draft (the design's walls are
+            # vertical): the draft warnings ask for release, and this is where it goes on
+            + "Spray mold release on the mold halves' cavity faces. "
             + "Lay the wax core(s) with their rods"
             + (f" and the {', '.join(with_cores)}" if with_cores else "")
             + (

@@ -349,8 +349,10 @@ def _steps(actuator: Actuator, pours, f: MoldFeatures) -> list[Step]:
     n = len(actuator.chambers)
     steps = [
         (
-            "Assemble the outer mold: the two outer halves on the keys, clamped by the ears, "
-            "set into the rim of the bottom piece with the extruded core feature.",
+            "Spray mold release on the outer halves' cavity faces and on the centre sleeve (they "
+            "slide on the cast with little draft). Assemble the outer mold: the two outer "
+            "halves on the keys, clamped by the ears, set into the rim of the bottom piece with "
+            "the extruded core feature.",
             "3.2 step 1",
         ),
         (

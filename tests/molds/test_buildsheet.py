@@ -379,3 +379,18 @@ def test_a_volume_ratio_is_said_to_be_weighed_at_equal_densities(pleated_sheet):
     assert "1:1 by mass: the data sheet gives 1:1 by volume, weighed here at equal part" in line
     eco = [n for s in pleated_sheet.steps for n in s.numbers if "Ecoflex" in n]
     assert all("data sheet" not in n for n in eco)
+
+
+@pytest.mark.parametrize(
+    ("morphology", "process"), [("pleated", "lost-wax"), ("cylindrical", "retractable-pin")]
+)
+def test_mold_release_goes_on_before_the_cast_is_poured(morphology, process):
+    """The draft warnings ask for mold release on the cavity walls that slide on the cast; the
+    steps put it on when the mold is assembled, before the first pour of the cast."""
+    m = get_morphology(morphology)
+    ms = get_process(process).make(m.build(m.params_class()))
+    texts = [s.text for s in ms.steps]
+    release = next(i for i, t in enumerate(texts) if "mold release on the" in t and "cavity" in t)
+    cast = next(p for p in sorted(ms.pours, key=lambda p: p.order) if p.stage == "cast")
+    first_pour = next(i for i, t in enumerate(texts) if f"{cast.volume_mm3 / 1000:.1f} ml" in t)
+    assert release < first_pour
