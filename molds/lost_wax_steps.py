@@ -413,7 +413,14 @@ def _steps(
         ),
         (
             f"Melt out the wax core upright in an oven above {bw.melt_temperature_c:g} degC "
-            "and pull out the support rod (Fig. 3-11 G).",
+            + (
+                "and pull out the support rod"
+                if len(rods) == 1
+                else f"and pull out the {len(rods)} support rods"
+                if rods
+                else "and let it drain through the inlet(s)"
+            )
+            + " (Fig. 3-11 G).",
             "3.3 step 10",
         ),
         ("Cook out the remaining wax in boiling water.", "3.3 step 11"),

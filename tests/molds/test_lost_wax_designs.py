@@ -236,6 +236,8 @@ def test_a_rodless_core_mold_splits_at_the_cores_widest_section():
     assert float(top.bounds[0][2]) == pytest.approx(axis, abs=1e-6)
     assert all(w.role == "core" for w in wax)
     assert "widest section" in ms.part("core-mold-rubber-top").notes
+    melt = next(s.text for s in ms.steps if s.text.startswith("Melt out"))
+    assert "let it drain through the inlet(s)" in melt and "rod" not in melt
     report = verify(ms)
     assert report.passed, [c.message for c in report.failures]
 
@@ -778,6 +780,7 @@ def test_a_sheet_nothing_holds_is_laid_on_the_cured_first_pour(sets):
     assert "head-constraint" in lower.removed and "head-constraint" not in upper.removed
     text = [s.text for s in ms.steps]
     assert any("up to the underside of the head-constraint" in t for t in text)
+    assert any("pull out the 2 support rods" in t for t in text)  # one per side
     # its inlet holes are threaded over the rods, which the rod bridge holds from above
     assert any(
         t.startswith(
