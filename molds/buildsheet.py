@@ -18,6 +18,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from fabkit import __version__
+from fabkit.actuators.base import Part
 from fabkit.errors import ValidationError
 from fabkit.materials import Material, get_material, mix_masses
 from fabkit.units import mm3_to_ml
@@ -348,17 +349,19 @@ def _known_material(key: str) -> Material | None:
         return None
 
 
-def _sheet_part(p: MoldPart) -> SheetPart:
+def _sheet_part(p: MoldPart | Part, stage: str | None = None) -> SheetPart:
+    """The row of a part (a mold-set part, or an actuator part put in after casting, listed
+    under ``stage``)."""
     mat = _known_material(p.material)
-    ext = tuple(float(v) for v in p.solid.extents)
+    volume = p.solid.volume
     return SheetPart(
         p.name,
-        p.stage,
+        p.stage if stage is None else stage,
         p.role,
         mat.key if mat is not None else p.material,
-        mm3_to_ml(p.volume_mm3),
-        _grams(p.volume_mm3, mat.density_kg_m3) if mat is not None else None,
-        ext,
+        mm3_to_ml(volume),
+        _grams(volume, mat.density_kg_m3) if mat is not None else None,
+        tuple(float(v) for v in p.solid.extents),
     )
 
 
@@ -369,24 +372,11 @@ AFTER_CAST_STAGE = "after-cast"
 
 def _after_cast_parts(ms: MoldSet) -> tuple[SheetPart, ...]:
     held = {p.name for p in ms.parts}
-    out = []
-    for part in getattr(ms.actuator, "parts", ()):
-        if part.role not in AFTER_CAST_ROLES or part.name in held:
-            continue
-        mat = _known_material(part.material)
-        volume = part.solid.volume
-        out.append(
-            SheetPart(
-                part.name,
-                AFTER_CAST_STAGE,
-                part.role,
-                mat.key if mat is not None else part.material,
-                mm3_to_ml(volume),
-                _grams(volume, mat.density_kg_m3) if mat is not None else None,
-                tuple(float(v) for v in part.solid.extents),
-            )
-        )
-    return tuple(out)
+    return tuple(
+        _sheet_part(part, AFTER_CAST_STAGE)
+        for part in getattr(ms.actuator, "parts", ())
+        if part.role in AFTER_CAST_ROLES and part.name not in held
+    )
 
 
 def is_printed(p: MoldPart) -> bool:

@@ -167,17 +167,9 @@ def make(
 
     parts: list[MoldPart] = []
     order = _Order()
-    halves, pieces, z_split = _outer_mold(
+    halves, pieces, split_words = _outer_mold(
         cast, wax, rods, embedded + sensors, actuator, layout, f, segments
     )
-    # where the halves meet, in words: the split frame's z is no axis of the files when the
-    # cast is poured on end (the fish tail's halves part along y)
-    if layout.sheet is not None:
-        split_words = f"through the {layout.sheet}'s mid-plane"
-    elif rods:
-        split_words = "through the support rods' axes"
-    else:
-        split_words = f"at z = {z_split:.2f} mm"
     for name, solid, pull, note in pieces:
         parts.append(
             MoldPart.from_assembled(
@@ -626,9 +618,11 @@ def _portless(actuator: Actuator, chamber: Chamber) -> ValidationError:
 
 def _outer_mold(cast, wax, rods, embedded, actuator, layout: _Layout, f: MoldFeatures, segments):
     """The outer mold's two halves and its loose pieces (rod bridge and spacers, socket insert),
-    each ``(name, solid, pull direction, note)`` in the pour frame, and the split height in the
-    split frame. The block is the held objects' bounds (sheets clipped to the cast: a fin leaves
-    the mold through the split) with a flange, topped by the open pour face."""
+    each ``(name, solid, pull direction, note)`` in the pour frame, and where the halves meet in
+    words: what the split runs through (the split frame's z is no axis of the files when the
+    cast is poured on end: the fish tail's halves part along y). The block is the held objects'
+    bounds (sheets clipped to the cast: a fin leaves the mold through the split) with a flange,
+    topped by the open pour face."""
     rod_solids = [r[0] for r in rods]
     c_lo, c_hi = cast.bounds
     boxes = [(c_lo, c_hi), *(r.bounds for r in rod_solids)]
@@ -667,11 +661,14 @@ def _outer_mold(cast, wax, rods, embedded, actuator, layout: _Layout, f: MoldFea
     if sheet is not None:
         b = sheet.transform(rot).bounds
         z_split = float((b[0][2] + b[1][2]) / 2)
+        split_words = f"through the {layout.sheet}'s mid-plane"
     elif rod_solids:
         b = rod_solids[0].bounds
         z_split = float((b[0][2] + b[1][2]) / 2)
+        split_words = "through the support rods' axes"
     else:
         z_split = float((lo[2] + hi[2]) / 2) + f.split_offset
+        split_words = f"at z = {z_split:.2f} mm"
     # the keys stand on the bottom half into the top one, or hang from a top half too thin for
     # their sockets into the bottom one
     key_room = f.key_height + f.clearance + 0.5 if f.key_count else 0.0
@@ -715,7 +712,7 @@ def _outer_mold(cast, wax, rods, embedded, actuator, layout: _Layout, f: MoldFea
             (f"outer-mold-{side.get(1.0, 'a')}", top, up, note),
             (f"outer-mold-{side.get(-1.0, 'b')}", bottom, down, note),
         ]
-    return halves, pieces, z_split
+    return halves, pieces, split_words
 
 
 def _pour_dir(chamber: Chamber, layout: _Layout) -> np.ndarray:

@@ -45,9 +45,13 @@ INSET_MM = 0.005
 _FLAT_TRIES = ((INSET_MM, 0.05), (0.013, 0.07), (0.029, 0.11), (0.047, 0.13))
 
 
-def _admits_at(solid: Solid, z: float, width: float) -> bool:
-    section = solid.manifold.slice(float(z))
+def _holds_disc(section, width: float) -> bool:
+    """Whether the cross-section (a manifold3d CrossSection) contains a disc of ``width``."""
     return not section.offset(-width / 2.0, m3d.JoinType.Round).is_empty()
+
+
+def _admits_at(solid: Solid, z: float, width: float) -> bool:
+    return _holds_disc(solid.manifold.slice(float(z)), width)
 
 
 def admits_opening(solid: Solid, width: float = MIN_POUR_OPENING_MM) -> bool:
@@ -75,7 +79,7 @@ def opens_to_air(piece: Solid, obstacles, roof: float, width: float = MIN_POUR_O
                 shadow = (solid & above).manifold.project()
                 if not shadow.is_empty():
                     section = section - shadow
-    return not section.offset(-(width - OPENING_TOL_MM) / 2.0, m3d.JoinType.Round).is_empty()
+    return _holds_disc(section, width - OPENING_TOL_MM)
 
 
 def crown_flat(solid: Solid, width: float = MIN_POUR_OPENING_MM) -> Solid | None:
