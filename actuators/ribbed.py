@@ -3,7 +3,10 @@
 Three layers stacked along z: a bottom and a top channel layer of soft elastomer, each holding a
 row of thin rectangular channels separated by ribs and joined by a feed channel, and a centre
 constraint layer that embeds the inextensible film and the two supply lines (one per side, above
-and below the film). x runs along the segment, y across it.
+and below the film). x runs along the segment, y across it. The film runs the whole length, out
+through both end faces into the constraint supports (Process 3.1 step 5: it is inserted through
+them), and stops ``film_margin`` short of the side faces, where the constraint layer's rubber
+runs past it to fill under it.
 
 Table 3.1 names a channel by length (25.4 mm), width (3.1 mm) and thickness (1.0 mm). Thirteen
 channels only fit the 37.8 mm segment if the 1.0 mm is along the segment, so we read the table
@@ -19,6 +22,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from dataclasses import dataclass
 
+from fabkit.casting import MIN_POUR_OPENING_MM
 from fabkit.errors import ValidationError
 from fabkit.params import Params, param
 from fabkit.solid import DEFAULT_SEGMENTS, Solid, rounded_box
@@ -47,7 +51,9 @@ class RibbedParams(Params):
     feed_channel_size: float = param(1.0, "mm", lo=0.3, hi=20.0, doc="square feed channel side")
     constraint_thickness: float = param(7.5, "mm", lo=0.5, hi=100.0, doc="centre layer (z)")
     film_thickness: float = param(0.5, "mm", lo=0.05, hi=5.0, doc="inextensible film (acetal)")
-    film_margin: float = param(1.5, "mm", lo=0.3, hi=50.0, doc="film inset from the outer faces")
+    film_margin: float = param(
+        1.5, "mm", lo=0.3, hi=50.0, doc="film inset from the side faces (y); it runs the length"
+    )
     supply_tube_od: float = param(1.6, "mm", lo=0.3, hi=20.0, doc="embedded supply line OD")
     supply_tube_id: float = param(0.8, "mm", lo=0.1, hi=19.0, doc="embedded supply line ID")
     fillet: float = param(0.3, "mm", lo=0.0, hi=10.0, doc="radius of internal channel corners")
@@ -114,8 +120,17 @@ class RibbedParams(Params):
                 f"a {self.supply_tube_od:g} mm line between the film and the layer face needs "
                 f"{self.supply_tube_od + 2 * w:.2f} mm; there are {half_gap:.2f} mm",
             )
-        if 2 * self.film_margin >= min(self.length, self.width):
-            yield self.fail("film_margin", "leaves no film")
+        if self.film_margin < MIN_POUR_OPENING_MM - 1e-9:
+            # the constraint layer is poured once, over the film held by the supports: the
+            # rubber reaches under the film through the gap beside each of its long edges
+            yield self.fail(
+                "film_margin",
+                f"must be at least {MIN_POUR_OPENING_MM:g} mm: the constraint layer's rubber runs "
+                "under the film through the gap this wide beside each of its edges, and a pour "
+                "needs that stream",
+            )
+        elif 2 * self.film_margin >= self.width:
+            yield self.fail("film_margin", f"leaves no film across the {self.width:g} mm wide body")
         limit = 0.5 * min(self.channel_thickness, self.channel_width, self.channel_length)
         if self.fillet >= limit:
             yield self.fail(
@@ -135,10 +150,10 @@ def build(params: RibbedParams | None = None, *, segments: int = DEFAULT_SEGMENT
     top_layer = Solid.box_between((0, -W / 2, half_c), (L, W / 2, T / 2)) - top_chamber
     bottom_layer = Solid.box_between((0, -W / 2, -T / 2), (L, W / 2, -half_c)) - bottom_chamber
 
-    m = p.film_margin
-    film = Solid.box_between(
-        (m, -W / 2 + m, -p.film_thickness / 2), (L - m, W / 2 - m, p.film_thickness / 2)
-    )
+    m, half_f = p.film_margin, p.film_thickness / 2
+    film = Solid.box_between((0, -W / 2 + m, -half_f), (L, W / 2 - m, half_f))
+    # the film leaves through both end faces; cut past them, so no face is coplanar
+    film_cut = Solid.box_between((-1.0, -W / 2 + m, -half_f), (L + 1.0, W / 2 - m, half_f))
     tube_y = p.channel_length / 2 - FEED_STEP_MM - p.feed_channel_size / 2
     tube_z = (p.film_thickness / 2 + half_c) / 2
     tube_len = L - p.end_wall
@@ -153,7 +168,7 @@ def build(params: RibbedParams | None = None, *, segments: int = DEFAULT_SEGMENT
         )
         tubes.append(outer - bore)
         bores.append(outer)
-    centre = Solid.box_between((0, -W / 2, -half_c), (L, W / 2, half_c)).cut_all([film, *bores])
+    centre = Solid.box_between((0, -W / 2, -half_c), (L, W / 2, half_c)).cut_all([film_cut, *bores])
 
     parts = (
         Part("channel-layer-top", top_layer, p.body_material, "soft-body"),

@@ -7,9 +7,9 @@ piece's lowest face at z = 0):
 - the constraint-layer tray (Fig. 3-8 f) with seats for the two printed constraint supports
   (Fig. 3-8 d; for one segment a support at each end) and slots for the embedded supply lines,
   which are threaded through the base support, sealed at their inner ends; the laser-cut film
-  (Fig. 3-8 c), which reaches no support, is laid on the layer's first pour (up to its
-  underside; it would sink in the liquid rubber), and the second pour embeds it and the upper
-  line (steps 1-9);
+  (Fig. 3-8 c) runs the segment's length and through a slot in each support on a tab at each
+  end (step 5), so the supports ride on it and hold it at its height; one pour embeds film,
+  lines and the supports' inner faces, running under the film past its long edges (steps 1-9);
 - one channel-layer tray per channel layer (steps 10-11): a frame with a pocket in its floor
   holding a printed pattern plate that carries the channel positives, so each layer comes out
   with its channels open on the face that is laminated (that face lies on the plate, the outer
@@ -28,6 +28,7 @@ import logging
 import numpy as np
 
 from fabkit.actuators.base import Actuator
+from fabkit.errors import ValidationError
 from fabkit.materials import get_material
 from fabkit.meshio import dxf_bytes, svg_bytes
 from fabkit.solid import DEFAULT_SEGMENTS, Solid
@@ -35,7 +36,7 @@ from fabkit.units import mm3_to_ml
 
 from . import check_morphology
 from .base import CAST_STAGE, PRINT_MATERIAL, MoldPart, MoldSet, OpenFace, Pour, Step
-from .features import MoldFeatures, split_at
+from .features import MoldFeatures
 
 log = logging.getLogger(__name__)
 
@@ -53,6 +54,11 @@ OPEN_FACE_BAND_MM = 1e-3
 #: Each supply line's inner end, inside the cast, is sealed with this much silicone sealant
 #: (mm) before the pour; open, it would fill with rubber (the design's line ends flush there).
 LINE_PLUG_MM = 3.0
+
+#: The film's tabs through the supports (Fig. 3-8 c, d) are narrower than the film so each
+#: support keeps ``features.wall`` of plastic beside its slot, but never under this share of the
+#: film's width (a narrow design's support then keeps less, down to the printer's width).
+MIN_TAB_SHARE = 0.5
 
 #: Actuator part role of the embedded supply lines; they run on ``features.seat_depth`` beyond
 #: the tray's outer wall so they can be gripped.
@@ -103,16 +109,27 @@ def make(
             p.supply_tube_id / 2, length - LINE_PLUG_MM, axis="x", base=base, segments=segments
         )
         tube_inserts.append((t, (outer - bore).transform(pc), outer.transform(pc)))
+    tab_half = _tab_half_width(p, f)
+    half_f = p.film_thickness / 2
     supports = []
     for name, x0, x1, with_holes in (
         ("constraint-support-base", -s, 0.0, True),
         ("constraint-support-tip", L, L + s, False),
     ):
         plate = Solid.box_between((x0, -W / 2 + cl, -half_c - socket), (x1, W / 2 - cl, half_c))
-        plate = plate.transform(pc)
+        slot = Solid.box_between(
+            (x0 - 1.0, -tab_half - cl, -half_f - cl), (x1 + 1.0, tab_half + cl, half_f + cl)
+        )
+        plate = (plate - slot).transform(pc)
         if with_holes:
             plate = plate.cut_all([env for _, _, env in tube_inserts])
         supports.append((name, plate))
+    # the film with its tabs, through the supports' slots to their outer faces
+    tabs = [
+        Solid.box_between((x0, -tab_half, -half_f), (x1, tab_half, half_f))
+        for x0, x1 in ((-s, 0.0), (L, L + s))
+    ]
+    film_solid = Solid.union_all([film.solid, *tabs]).transform(pc)
     tray_lo = np.array([-s - cl - w, -W / 2 - w, -half_c - socket - w])
     tray_hi = np.array([L + s + cl + w, W / 2 + w, half_c])
     cavity = Solid.box_between((-s - cl, -W / 2, -half_c), (L + s + cl, W / 2, half_c + 1))
@@ -149,16 +166,18 @@ def make(
                 solid,
                 "support",
                 PRINT_MATERIAL,
-                notes="printed constraint support (Fig. 3-8 d) against the segment's end face",
+                notes="printed constraint support (Fig. 3-8 d) against the segment's end face, "
+                "riding on the film's tab through its slot",
             )
         )
     parts.append(
         MoldPart.from_assembled(
             film.name,
-            film.solid.transform(pc),
+            film_solid,
             "film",
             film.material,
-            notes="laser-cut from a 0.5 mm acetal sheet (step 4); outline in film_files()",
+            notes=f"laser-cut from a {p.film_thickness:g} mm sheet (step 4), with a tab at each "
+            "end through a support; outline in film_files()",
         )
     )
     for t, solid, _ in tube_inserts:
@@ -235,32 +254,19 @@ def make(
             )
         )
 
-    # the film, denser than the rubber and held by nothing (it stops film_margin short of the
-    # supports), would sink: the layer is poured up to its underside, the film laid on it
-    film_bottom = float(film.solid.transform(pc).bounds[0][2])
-    under, over = split_at(pieces["constraint-layer"], film_bottom)
-    # the film and the lines over it go in once the lower pour has cured
-    over_film = [t.name for t, _, env in tube_inserts if env.bounds[0][2] >= film_bottom - 1e-9]
-    laid_later = (film.name, *over_film)
+    # the film hangs between the supports, so the layer is one pour around everything; the
+    # rubber reaches under the film through the film_margin gap beside each long edge
     pours = [
         Pour(
             "constraint-layer",
             constraint.material,
-            under,
+            pieces["constraint-layer"],
             1,
             CAST_STAGE,
-            "up to the film's underside, around the lower supply line and the supports (step 7)",
-            removed=laid_later,
-        ),
-        Pour(
-            f"constraint-layer-over-{film.name}",
-            constraint.material,
-            over,
-            2,
-            CAST_STAGE,
-            "over the film laid on the cured layer and the upper supply line (step 7); degassed "
-            "again in the mold (step 8)",
-        ),
+            "around the film held in the supports' slots, the supply lines and the supports' "
+            "inner faces, under the film past its long edges (step 7); degassed again in the "
+            "mold (step 8)",
+        )
     ]
     for i, layer in enumerate(layers):
         pours.append(
@@ -268,7 +274,7 @@ def make(
                 layer.name,
                 layer.material,
                 pieces[layer.name],
-                3 + i,
+                2 + i,
                 CAST_STAGE,
                 "into its channel tray, laminated face down on the pattern plate (step 11)",
             )
@@ -285,7 +291,7 @@ def make(
                 (float(hi[0] + 1), float(hi[1] + 1), float(hi[2] + 1)),
             )
         )
-    steps = _steps(actuator, pieces, placed_chambers, supports, tube_inserts, pours[:2])
+    steps = _steps(actuator, pieces, placed_chambers, supports, tube_inserts, pours[0], tabs[0])
     return MoldSet(
         design=actuator.morphology,
         process=PROCESS,
@@ -301,12 +307,12 @@ def make(
         notes=(
             "the three pieces are cast side by side in one layout; cast_placement places the "
             "constraint layer, the channel layers are placed by lamination.piece_placements",
-            "the film is cut to the design's outline; with film_margin > 0 it does not reach "
-            "the supports, so the constraint layer is poured in two, under and over it",
-            "the supports are not embedded, as in Process 3.1 (film through them): they meet "
-            "the layer's end faces, held by the supply lines through the base support and by "
-            "the feet; Ecoflex does not bond to PLA: prime their inner faces with a silicone "
-            "primer before the first pour, or they come off at demolding",
+            "the film runs the segment's length and on through the supports on a tab at each "
+            "end, as Process 3.1 inserts it through them: the supports ride on it (the base one "
+            "on the supply lines too) and it hangs at its height while the layer is poured once",
+            "Ecoflex does not bond to PLA: the supports are held by the film's tabs, not by the "
+            "rubber against their inner faces; prime those faces with a silicone primer before "
+            "the pour to bond them as well",
         ),
     )
 
@@ -347,67 +353,84 @@ def film_files(ms: MoldSet) -> dict[str, bytes]:
     return {f"film/{film.name}.dxf": dxf_bytes(polys), f"film/{film.name}.svg": svg_bytes(polys)}
 
 
-def _steps(actuator, pieces, chambers, supports, tubes, layer_pours) -> list[Step]:
-    """Process 3.1 steps 1-12 with this design's parts and quantities; ``layer_pours`` are the
-    constraint layer's two pours, under and over the film."""
+def _tab_half_width(p, f: MoldFeatures) -> float:
+    """Half the width of the film's tabs (mm): narrower than the film by what leaves each
+    support ``features.wall`` beside its slot, but at least :data:`MIN_TAB_SHARE` of the film.
+    A support left under the printer's width beside the slot is refused."""
+    film_half = p.width / 2 - p.film_margin
+    support_half = p.width / 2 - f.clearance  # the supports stand in the tray with clearance
+    tab_half = min(film_half, max(support_half - f.clearance - f.wall, MIN_TAB_SHARE * film_half))
+    beside = support_half - f.clearance - tab_half
+    if beside < f.min_print_width - 1e-9:
+        raise ValidationError(
+            f"ribbed.width = {p.width:g}: a constraint support, {2 * support_half:.2f} mm wide, "
+            f"keeps {beside:.2f} mm beside the slot for the film's {2 * tab_half:.2f} mm tab; "
+            f"it needs mold.min_print_width = {f.min_print_width:g} mm (widen the segment, or "
+            "lower mold.clearance)",
+            parameter="ribbed.width",
+            value=p.width,
+        )
+    return tab_half
+
+
+def _steps(actuator, pieces, chambers, supports, tubes, layer_pour, tab) -> list[Step]:
+    """Process 3.1 steps 1-12 with this design's parts and quantities; ``layer_pour`` is the
+    constraint layer's pour, ``tab`` one of the film's tabs."""
     p = actuator.params
     body = get_material(p.body_material)
     film = get_material(p.film_material)
-    under_ml, over_ml = (mm3_to_ml(q.volume_mm3) for q in layer_pours)
-    level = float(layer_pours[0].solid.bounds[1][2] - layer_pours[0].solid.bounds[0][2])
     layer_ml = [mm3_to_ml(pieces[n].volume) for n in pieces if n != "constraint-layer"]
     # laminated faces: the layers' open faces minus the channel openings
     open_area = sum(s.manifold.slice(float(s.bounds[0][2]) + 1e-3).area() for _, s in chambers)
     laminated = 2 * p.length * p.width - open_area
     x_feed = p.end_wall + p.channel_thickness / 2
-    split = layer_pours[0].solid.bounds[1][2]
-    lower = [t.name for t, _, env in tubes if float(env.bounds[1][2]) <= split + 1e-9]
-    upper = [t.name for t, _, _ in tubes if t.name not in lower]
+    film_split = layer_pour.solid.bounds[0][2] + p.constraint_thickness / 2
+    lines = [
+        f"the {t.name} {'above' if float(env.bounds[0][2]) > film_split else 'below'} the film"
+        for t, _, env in tubes
+    ]
     line = f"{p.supply_tube_od:g}/{p.supply_tube_id:g} mm silicone tubing"
     # the printed plate's own size (its clearance to the tray and its seat in the floor
     # included), not the segment's width and layer thickness
     ext = sorted((float(v) for v in supports[0][1].extents), reverse=True)
     support_size = " x ".join(f"{v:.1f}" for v in ext)
+    tab_x, tab_y = (float(v) for v in tab.extents[:2])
     steps = [
         (
             f"Print the {len(supports)} constraint supports ({support_size} mm, one at each end "
-            "of the segment).",
+            "of the segment, each with a slot for the film).",
             "3.1 step 1",
         ),
         ("Print the constraint-layer tray.", "3.1 step 2"),
-        ("Place the supports into their seats at both ends of the tray.", "3.1 step 3"),
         (
-            f"Laser-cut the {p.length - 2 * p.film_margin:g} x {p.width - 2 * p.film_margin:g} mm "
-            f"constraint film from {p.film_thickness:g} mm {film.name} (film DXF/SVG).",
+            f"Laser-cut the constraint film from {p.film_thickness:g} mm {film.name} (film "
+            f"DXF/SVG): {p.length:g} x {p.width - 2 * p.film_margin:g} mm, with a "
+            f"{tab_x:g} x {tab_y:.1f} mm tab at each end.",
             "3.1 step 4",
         ),
         (
+            "Slide the film's tabs through the supports' slots: the base support (the one with "
+            "the holes for the lines) on one end, the tip support on the other.",
+            "3.1 step 5",
+        ),
+        (
+            "Place the supports, the film between them, into their seats at both ends of the "
+            f"tray; the film hangs level, {p.film_margin:g} mm in from the tray's side walls.",
+            "3.1 step 3",
+        ),
+        (
             f"Seal one end of each of the {len(tubes)} supply lines ({line}) with "
-            f"{LINE_PLUG_MM:g} mm of silicone sealant and let it set. Thread the "
-            f"{' and '.join(lower)}, sealed end first, through the base support's lower hole "
-            "and the tray's slot, and close the slot over it with modelling clay (the rubber "
+            f"{LINE_PLUG_MM:g} mm of silicone sealant and let it set. Thread "
+            f"{' and '.join(lines)}, sealed end first, through the base support's holes and "
+            "the tray's slots, and close the slots over them with modelling clay (the rubber "
             "seeps past the support's clearance).",
             "3.1 step 6",
         ),
         (
-            f"Mix and degas {body.name}; pour {under_ml:.1f} ml into the constraint-layer tray, "
-            f"up to the film's underside ({level:.2f} mm deep), degas it again and let it cure "
-            f"({body.cure_time_min:g} min).",
-            "3.1 step 7",
-        ),
-        (
-            "Lay the film on the cured layer between the supports, "
-            f"{p.film_margin:g} mm in from the tray's walls (it would sink in the liquid rubber).",
-            "3.1 step 5",
-        ),
-        (
-            f"Thread the {' and '.join(upper)} over the film through the base support's upper "
-            "hole and the tray's slot, sealed end first, and clay the slot.",
-            "3.1 step 6",
-        ),
-        (
-            f"Mix and degas {body.name}; pour {over_ml:.1f} ml over the film and the line, "
-            "embedding them, up to the supports' inner faces.",
+            f"Mix and degas {body.name}; pour {mm3_to_ml(layer_pour.volume_mm3):.1f} ml into "
+            "the constraint-layer tray along one long side, so that it runs under the film "
+            f"through the {p.film_margin:g} mm gap beside its edge while the air leaves by the "
+            "other, until it covers the film and the lines and reaches the supports' tops.",
             "3.1 step 7",
         ),
         (

@@ -175,8 +175,8 @@ def test_equal_energy_cylindrical_bends_least_everywhere(results):
     "by the fit's strain limit) give the ribbed segment the larger moment at every shared "
     "energy. Both halves of the finding together need 1 < F_cyl / F_rib < (theta/F)_rib / "
     "(theta/F)_cyl, where theta/F (free angle over plate force at one pressure) is set by the "
-    "beams' stiffness alone, whatever the pressure law: 0.672 rad/N ribbed, 0.655 -> 0.574 "
-    "cylindrical, a window of 3-17 % (docs/reproductions.md)",
+    "beams' stiffness alone, whatever the pressure law: 0.585 rad/N ribbed, 0.655 -> 0.574 "
+    "cylindrical, a window that is empty but for the last 2 % (docs/reproductions.md)",
 )
 def test_equal_energy_cylindrical_blocks_hardest(results):
     for e in _energies(results, "blocking_energy_j"):
@@ -199,7 +199,7 @@ def test_cylindrical_needs_most_energy_per_angle(results):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="the two need the same energy only near 9.5 deg: the pleated segment needs 0.53x "
+    reason="the two need the same energy only near 9.2 deg: the pleated segment needs 0.53x "
     "the ribbed one's at 2 deg and 2.5x at 40 deg (3.2x at 80). Past ~15 deg the ribbed slots "
     "balloon (their end walls grow with the lumen, x4 by the fit's strain limit) and bend on "
     "ever less energy, while the stiffer Mold Star pleats stay near their rest shape "

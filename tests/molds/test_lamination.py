@@ -25,7 +25,6 @@ from fabkit.molds.verify import (
     check_intrusion,
     check_overlap,
     check_withdrawal,
-    verify,
 )
 from fabkit.solid import Solid
 
@@ -77,47 +76,83 @@ def test_pours_order_and_volumes(ms, ribbed):
     pours = sorted(ms.pours, key=lambda p: p.order)
     assert [p.name for p in pours] == [
         "constraint-layer",
-        "constraint-layer-over-constraint-film",
         "channel-layer-top",
         "channel-layer-bottom",
     ]
-    for pour in pours[2:]:
+    for pour in pours:
         design = ribbed.part(pour.name)
         assert pour.material == design.material == "ecoflex-00-30"
         assert pour.volume_mm3 == pytest.approx(design.solid.volume, rel=5e-3)
-    # the constraint layer in two pours, under and over the film
-    layer = ribbed.part("constraint-layer").solid.volume
-    assert pours[0].volume_mm3 + pours[1].volume_mm3 == pytest.approx(layer, rel=5e-3)
+        assert pour.removed == ()  # the film, lines and supports are all in place
     assert ms.cast.volume == pytest.approx(sum(p.volume_mm3 for p in pours), rel=1e-6)
 
 
-def test_the_film_is_laid_on_the_cured_first_pour(ms, ribbed):
-    """The acetal film (1.41 g/cm^3) stops film_margin short of the supports and the walls,
-    held by nothing: in the liquid Ecoflex (1.07 g/cm^3) it would sink onto the lower line.
-    The layer is poured up to its underside, the film laid on it, then the rest poured over."""
+def test_the_film_runs_through_the_supports_on_its_tabs(ms, ribbed):
+    """Process 3.1 step 5: the film is inserted through the supports, which ride on it. Its
+    tabs pass through a slot in each support to the support's outer face, narrower than the
+    film so the support keeps a wall beside the slot; film and supports do not touch."""
+    p, f = ribbed.params, ms.features
     film = ms.part("constraint-film").assembled
-    under, over = sorted(ms.pours, key=lambda p: p.order)[:2]
-    assert under.solid.bounds[1][2] == pytest.approx(film.bounds[0][2], abs=1e-9)
-    assert over.solid.bounds[0][2] == pytest.approx(film.bounds[0][2], abs=1e-9)
-    lower = ms.part("supply-line-antagonist").assembled
-    assert lower.bounds[1][2] < film.bounds[0][2]  # embedded by the first pour
+    layer = ribbed.part("constraint-layer").solid.transform(ms.cast_placement)
+    for name in ("constraint-support-base", "constraint-support-tip"):
+        support = ms.part(name).assembled
+        (slo, shi), (flo, fhi) = support.bounds, film.bounds
+        # the film reaches the support's outer face at each end
+        assert min(abs(slo[0] - flo[0]), abs(shi[0] - fhi[0])) == pytest.approx(0, abs=1e-6)
+        pad = np.array([0.0, 1.0, 1.0])
+        tab = film & Solid.box_between(slo - pad, shi + pad)
+        assert tab.volume == pytest.approx(f.wall * tab.extents[1] * p.film_thickness, rel=1e-6)
+        assert tab.extents[1] == pytest.approx(p.width - 2 * (f.wall + 2 * f.clearance))
+        assert (support & film).volume < 1e-9
+        # the slot leaves at least a wall of plastic beside the tab on each side
+        strip = support.extents[1] / 2 - tab.extents[1] / 2 - f.clearance
+        assert strip == pytest.approx(f.wall)
+    # inside the segment the film is the design's: the whole length, film_margin from the sides
+    pad = np.array([0.0, 1.0, 1.0])
+    inside = film & Solid.box_between(layer.bounds[0] - pad, layer.bounds[1] + pad)
+    assert inside.extents[0] == pytest.approx(p.length)
+    assert inside.extents[1] == pytest.approx(p.width - 2 * p.film_margin)
+
+
+def test_the_constraint_layer_is_one_pour_around_the_hung_film(ms, ribbed):
+    """The film hangs between the supports at its height, so the layer is poured once (3.1
+    step 7), as in the thesis, along one side so it runs under the film and the air leaves by
+    the other; both lines are threaded before it."""
     texts = [s.text for s in ms.steps]
-    lay = next(i for i, t in enumerate(texts) if t.startswith("Lay the film on the cured layer"))
-    assert "up to the film's underside" in texts[lay - 1]
-    assert "supply-line-agonist over the film" in texts[lay + 1]
-    # neither is in place while the first pour goes in; the lower line is
-    assert set(under.removed) == {"constraint-film", "supply-line-agonist"}
-    assert over.removed == ()
+    pour = next(i for i, t in enumerate(texts) if t.startswith("Mix and degas"))
+    assert "along one long side" in texts[pour] and "1.5 mm gap" in texts[pour]
+    slide = next(i for i, t in enumerate(texts) if "through the supports' slots" in t)
+    seat = next(i for i, t in enumerate(texts) if t.startswith("Place the supports, the film"))
+    thread = next(i for i, t in enumerate(texts) if "through the base support's holes" in t)
+    assert slide < seat < thread < pour
+    assert "supply-line-agonist above the film" in texts[thread]
+    assert "supply-line-antagonist below the film" in texts[thread]
 
 
-def test_the_first_pour_fills_past_a_film_at_its_narrowest_margin():
-    """At film_margin = 0.3 mm (its bound) the film would leave only a 0.3 mm rim of the first
-    pour's top open. It is laid after that pour has cured, so the pour fills through its whole
-    top; counted in place, it covered the layer (pour-access, from 0.5 mm down)."""
+def test_a_film_margin_under_the_pour_stream_is_refused():
+    """The rubber under the film comes in through the gaps beside its long edges: under
+    MIN_POUR_OPENING_MM the design is refused, naming the parameter and the limit."""
     m = get_morphology("ribbed")
-    ms = make_mold_set(m.build(m.params_class(film_margin=0.3)), "lamination")
-    report = verify(ms)
-    assert report.passed, [c.message for c in report.failures]
+    with pytest.raises(ValidationError, match=r"film_margin.*at least 1 mm.*under the film"):
+        m.params_class(film_margin=0.9)
+    ms = make_mold_set(m.build(m.params_class(film_margin=1.0)), "lamination")
+    assert ms.report.passed, [c.message for c in ms.report.failures]
+
+
+def test_a_support_too_narrow_beside_the_film_slot_is_refused():
+    """The tabs keep at least MIN_TAB_SHARE of the film's width; a support then left under the
+    printer's width beside its slot is refused with the numbers (a 6 mm wide segment at 1 mm
+    printer clearance keeps none), and the default segment at that clearance is not."""
+    from fabkit.molds import lamination
+    from fabkit.molds.features import MoldFeatures
+
+    m = get_morphology("ribbed")
+    loose = MoldFeatures(clearance=1.0)
+    narrow = m.build(m.params_class(width=6.0, channel_length=2.0, film_margin=1.0))
+    with pytest.raises(ValidationError, match=r"ribbed.width = 6: .* keeps 0.00 mm beside"):
+        lamination.make(narrow, loose)
+    lamination.make(narrow)  # at the default 0.2 mm it keeps 1.6 mm
+    lamination.make(m.build(m.params_class()), loose)
 
 
 def test_channel_layers_cast_open_face_down(ms, ribbed):
@@ -135,15 +170,16 @@ def test_film_outline_has_the_film_dimensions(ms, ribbed):
     polys = film_outline(ms)
     assert len(polys) == 1
     ext = np.ptp(np.vstack(polys), axis=0)
-    assert ext == pytest.approx([p.length - 2 * p.film_margin, p.width - 2 * p.film_margin])
+    wall = ms.features.wall
+    assert ext == pytest.approx([p.length + 2 * wall, p.width - 2 * p.film_margin])
     files = film_files(ms)
     dxf = files["film/constraint-film.dxf"].decode()
     xs = [float(v) for v in re.findall(r"\n10\n([-0-9.]+)", dxf)]
     ys = [float(v) for v in re.findall(r"\n20\n([-0-9.]+)", dxf)]
-    assert max(xs) - min(xs) == pytest.approx(p.length - 2 * p.film_margin, abs=1e-5)
+    assert max(xs) - min(xs) == pytest.approx(p.length + 2 * wall, abs=1e-5)
     assert max(ys) - min(ys) == pytest.approx(p.width - 2 * p.film_margin, abs=1e-5)
     svg = files["film/constraint-film.svg"].decode()
-    assert f'width="{p.length - 2 * p.film_margin:.6f}mm"' in svg
+    assert f'width="{p.length + 2 * wall:.6f}mm"' in svg
     assert f'height="{p.width - 2 * p.film_margin:.6f}mm"' in svg
 
 
@@ -151,9 +187,10 @@ def test_steps_are_process_3_1(ms):
     assert [s.number for s in ms.steps] == list(range(1, len(ms.steps) + 1))
     sections = [int(s.section.removeprefix("3.1 step ")) for s in ms.steps]
     assert set(sections) == set(range(1, 13))  # every step of Process 3.1
-    # in its order, but for the film, laid on the first half of the pour (steps 5-7), and the
-    # demolding the thesis leaves unsaid, after the channel layers cure (step 11)
-    assert sections == [1, 2, 3, 4, 6, 7, 5, 6, 7, 8, 9, 10, 11, 11, 12]
+    # in its order, but for the film, cut and slid through the supports before they are
+    # seated (steps 4, 5, 3: the tray's wall stands behind a seated support), and the demolding
+    # the thesis leaves unsaid, after the channel layers cure (step 11)
+    assert sections == [1, 2, 4, 5, 3, 6, 7, 8, 9, 10, 11, 11, 12]
     last = ms.steps[-1].text
     assert "thin layer" in last and "mm^2" in last and "cure (240 min)" in last
     assert "pattern plate off" in ms.steps[-2].text
@@ -230,7 +267,7 @@ def test_cli_round_trip(tmp_path):
     assert made.exit_code == 0, made.output
     manifest = json.loads(made.output)
     assert manifest["process"] == "lamination"
-    assert [p["order"] for p in manifest["pours"]] == [1, 2, 3, 4]
+    assert [p["order"] for p in manifest["pours"]] == [1, 2, 3]
     checked = runner.invoke(cli, ["mold", "check", str(out), "--json"])
     assert checked.exit_code == 0, checked.output
     report = json.loads(checked.output)
@@ -248,7 +285,8 @@ def test_export_writes_the_film_outline_for_laser_cutting(tmp_path):
     )
     assert result.exit_code == 0, result.output
     svg = (out / "film" / "constraint-film.svg").read_text()
-    assert 'width="34.800000mm"' in svg and 'height="29.000000mm"' in svg
+    # 37.8 mm and a 3 mm tab at each end
+    assert 'width="43.800000mm"' in svg and 'height="29.000000mm"' in svg
     dxf = (out / "film" / "constraint-film.dxf").read_text()
     assert dxf.count("POLYLINE") == 1
 
