@@ -53,7 +53,7 @@ import numpy as np
 
 from fabkit.analysis.hyperelastic import StrainLookup, strain_lookup
 from fabkit.errors import ValidationError
-from fabkit.params import whole_number
+from fabkit.params import finite_number, whole_number
 from fabkit.units import m_to_mm
 
 __all__ = [
@@ -221,15 +221,8 @@ def _broadcast(**arrays: np.ndarray) -> list[np.ndarray]:
 
 
 def _atmosphere(p_atm_pa: float) -> float:
-    if not (isinstance(p_atm_pa, int | float | np.number) and math.isfinite(p_atm_pa)) or (
-        p_atm_pa <= 0
-    ):
-        raise ValidationError(
-            f"p_atm_pa = {p_atm_pa!r}: an absolute ambient pressure must be finite and > 0",
-            parameter="p_atm_pa",
-            value=p_atm_pa,
-        )
-    return float(p_atm_pa)
+    """The ambient pressure, absolute (Pa)."""
+    return finite_number("p_atm_pa", p_atm_pa, above=0.0, unit="Pa, absolute")
 
 
 def solve_geometry(diameter0_m: Any, wall0_m: Any, strain: Any) -> tuple[np.ndarray, np.ndarray]:

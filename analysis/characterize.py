@@ -47,7 +47,7 @@ from fabkit.analysis.bending import (
 )
 from fabkit.analysis.channel import P_ATM_PA
 from fabkit.errors import ValidationError
-from fabkit.params import whole_number
+from fabkit.params import finite_number, whole_number
 from fabkit.units import mm_to_m
 
 if TYPE_CHECKING:
@@ -94,18 +94,7 @@ class Supply:
 
     def __post_init__(self) -> None:
         for name in ("dead_volume_m3", "stroke_volume_m3", "p_atm_pa"):
-            v = getattr(self, name)
-            if not (
-                isinstance(v, int | float | np.number)
-                and not isinstance(v, bool)
-                and math.isfinite(v)
-                and v > 0
-            ):
-                raise ValidationError(
-                    f"supply.{name} = {v!r}: must be finite and > 0",
-                    parameter=f"supply.{name}",
-                    value=v,
-                )
+            finite_number(f"supply.{name}", getattr(self, name), above=0.0)
         if self.stroke_volume_m3 >= self.dead_volume_m3:
             raise ValidationError(
                 f"supply.stroke_volume_m3 = {self.stroke_volume_m3:.4g}: must be less than the "

@@ -40,7 +40,7 @@ import numpy as np
 
 from fabkit.analysis.impedance import DAMPING_TIME_S
 from fabkit.errors import SolverError, ValidationError
-from fabkit.params import Params, param, whole_number
+from fabkit.params import Params, finite_number, param, whole_number
 
 if TYPE_CHECKING:
     from fabkit.analysis.sections import SectionProperties
@@ -460,14 +460,7 @@ def _solve_static(beam: BeamModel, settings: FemSettings, moment: float, blockin
 
 
 def _check_length(length_m: float) -> None:
-    if isinstance(length_m, bool) or not (
-        isinstance(length_m, int | float | np.number) and math.isfinite(length_m) and length_m > 0
-    ):
-        raise ValidationError(
-            f"beam length_m = {length_m!r}: must be finite and > 0",
-            parameter="length_m",
-            value=length_m,
-        )
+    finite_number("length_m", length_m, above=0.0, unit="m")
 
 
 def _check_beam(beam: BeamModel) -> None:

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import io
 import logging
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -39,7 +38,7 @@ import numpy as np
 
 from fabkit.errors import SolverError, ValidationError
 from fabkit.materials import HyperelasticFit, Material, get_material
-from fabkit.params import whole_number
+from fabkit.params import finite_number, whole_number
 
 __all__ = [
     "MEASURES",
@@ -74,12 +73,20 @@ LOOKUP_POINTS = 20001
 SEARCH_STRETCH = 21.0
 
 
+#: Stretches are evaluated within [1 / MAX_STRETCH, MAX_STRETCH]: elastomers break below a
+#: stretch of ~11 (Ecoflex 00-30 at 10, 900 % elongation), and far past it the fits' powers of
+#: the stretch overflow float64 (a Yeoh fit at 1e101, or 1e-200) and come back NaN. Our choice.
+MAX_STRETCH = 1e3
+
+
 def _stretch_array(stretch: Any) -> np.ndarray:
     lam = np.asarray(stretch, dtype=float)
-    if not np.all(np.isfinite(lam)) or np.any(lam <= 0):
-        bad = lam[~(np.isfinite(lam) & (lam > 0))].ravel()[0]
+    ok = np.isfinite(lam) & (lam >= 1.0 / MAX_STRETCH) & (lam <= MAX_STRETCH)
+    if not np.all(ok):
+        bad = lam[~ok].ravel()[0]
         raise ValidationError(
-            f"stretch = {bad}: stretches must be finite and > 0 (1 is undeformed)",
+            f"stretch = {bad}: stretches must be finite, from {1.0 / MAX_STRETCH:g} to "
+            f"{MAX_STRETCH:g} (1 is undeformed)",
             parameter="stretch",
             value=float(bad),
         )
@@ -197,19 +204,13 @@ class _InvariantModel(HyperelasticModel):
 
 
 def _positive(name: str, value: float) -> None:
-    if not (math.isfinite(value) and value > 0):
-        raise ValidationError(f"{name} = {value}: must be finite and > 0", parameter=name)
+    finite_number(name, value, above=0.0)
 
 
 def _finite(**coefficients: float) -> None:
     """Every coefficient a finite number (a fit's higher terms may be negative or zero)."""
     for name, value in coefficients.items():
-        if isinstance(value, bool) or not (
-            isinstance(value, int | float | np.number) and math.isfinite(value)
-        ):
-            raise ValidationError(
-                f"{name} = {value!r}: must be a finite number", parameter=name, value=value
-            )
+        finite_number(name, value)
 
 
 @dataclass(frozen=True)

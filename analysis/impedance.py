@@ -29,6 +29,7 @@ import numpy as np
 
 from fabkit.errors import ValidationError
 from fabkit.materials import get_material
+from fabkit.params import finite_number
 from fabkit.units import mm_to_m
 
 if TYPE_CHECKING:
@@ -97,15 +98,6 @@ class SegmentImpedance:
         return out
 
 
-def _finite_scalar(value: object) -> bool:
-    """A real finite number (not a bool, an array or text)."""
-    return (
-        not isinstance(value, bool)
-        and isinstance(value, int | float | np.number)
-        and bool(np.isfinite(value))
-    )
-
-
 def distributed_impedance(
     spring_density: float, damper_density: float, half_thickness: float
 ) -> tuple[float, float]:
@@ -115,10 +107,7 @@ def distributed_impedance(
         ("damper_density", damper_density),
         ("half_thickness", half_thickness),
     ):
-        if not _finite_scalar(value) or value < 0:
-            raise ValidationError(
-                f"{name} = {value!r}: must be a finite number >= 0", parameter=name, value=value
-            )
+        finite_number(name, value, at_least=0.0)
     cube = half_thickness**3
     return 2.0 / 3.0 * spring_density * cube, 2.0 / 3.0 * damper_density * cube
 
@@ -151,12 +140,7 @@ def segment_impedance(
     """k and d (eq. 6.16-6.17) of a generated segment, beside ``EI / L`` from its sections."""
     from fabkit.analysis.sections import section_properties
 
-    if not _finite_scalar(damping_time_s) or damping_time_s < 0:
-        raise ValidationError(
-            f"damping_time_s = {damping_time_s!r}: must be a finite number >= 0 (s)",
-            parameter="damping_time_s",
-            value=damping_time_s,
-        )
+    finite_number("damping_time_s", damping_time_s, at_least=0.0, unit="s")
     sections = sections if sections is not None else section_properties(actuator)
     key = material if material is not None else _body_material(actuator)
     modulus = get_material(key).youngs_modulus_pa

@@ -44,6 +44,35 @@ def whole_number(name: str, value: Any, minimum: int) -> int:
     return int(value)
 
 
+def finite_number(
+    name: str,
+    value: Any,
+    *,
+    above: float | None = None,
+    at_least: float | None = None,
+    unit: str = "",
+) -> float:
+    """``value`` as a float when it is a real finite number (Python's or numpy's, not a bool,
+    an array or text), greater than ``above`` and at least ``at_least`` where given; else a
+    ValidationError naming ``name``, the value and the rule (``unit`` is named with it)."""
+    ok = (
+        not isinstance(value, bool)
+        and isinstance(value, numbers.Real)
+        and math.isfinite(value)
+        and (above is None or value > above)
+        and (at_least is None or value >= at_least)
+    )
+    if not ok:
+        bounds = ((">", above), (">=", at_least))
+        rule = "".join(f" {op} {bound:g}" for op, bound in bounds if bound is not None)
+        raise ValidationError(
+            f"{name} = {value!r}: must be a finite number{rule}{f' ({unit})' if unit else ''}",
+            parameter=name,
+            value=value,
+        )
+    return float(value)
+
+
 def _check_material(label: str, value: str) -> None:
     """A ``material`` / ``*_material`` field names a material of the database."""
     from fabkit.materials import get_material

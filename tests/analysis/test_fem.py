@@ -162,7 +162,10 @@ def test_cli_json_reports_stiffness_moments_angles_and_forces():
 @pytest.mark.parametrize(
     ("build", "match"),
     [
-        (lambda: BeamModel.uniform(0.0, EI, elements=4), r"length_m = 0\.0: must be finite"),
+        (
+            lambda: BeamModel.uniform(0.0, EI, elements=4),
+            r"length_m = 0\.0: must be a finite number > 0 \(m\)",
+        ),
         (lambda: BeamModel.uniform(-L, EI, elements=4), "length_m"),
         (lambda: BeamModel.uniform(L, EI, elements=0), "elements = 0: must be at least 1"),
         (lambda: BeamModel.uniform(L, EI, elements=2.5), "whole number"),

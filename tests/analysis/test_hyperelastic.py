@@ -8,6 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fabkit.analysis.hyperelastic import (
+    MAX_STRETCH,
     MODES,
     MooneyRivlin,
     NeoHookean,
@@ -240,6 +241,26 @@ def test_every_coefficient_is_finite(make, name):
     """Only the small-strain modulus was checked, so a NaN higher term gave NaN stresses."""
     with pytest.raises(ValidationError, match=rf"{name} = .*: must be a finite number"):
         make()
+
+
+@pytest.mark.parametrize("stretch", [1e101, 1e-200, 2 * MAX_STRETCH, 0.5 / MAX_STRETCH, 0.0])
+def test_stretches_beyond_the_domain_are_refused(stretch):
+    """Far past rupture the fits' powers overflowed: a Yeoh fit gave NaN at 1e101 and 1e-200."""
+    with pytest.raises(ValidationError, match=r"stretch = .*: stretches must be finite, from"):
+        Yeoh(1e4, -10.0, 1.0).cauchy([1.0, stretch])
+
+
+@pytest.mark.parametrize("key", [m.key for m in all_materials() if m.hyperelastic])
+def test_every_fit_stays_finite_over_the_whole_stretch_domain(key):
+    """Every fit in the database, in every mode, gives finite stresses and energies from
+    1 / MAX_STRETCH to MAX_STRETCH (no overflow, no NaN)."""
+    lam = np.geomspace(1.0 / MAX_STRETCH, MAX_STRETCH, 241)
+    for fit in get_material(key).hyperelastic:
+        model = model_from_fit(fit)
+        for mode in ("uniaxial", "equibiaxial", "planar"):
+            with np.errstate(all="raise"):
+                assert np.all(np.isfinite(model.cauchy(lam, mode))), (key, fit.model, mode)
+                assert np.all(np.isfinite(model.energy(lam, mode))), (key, fit.model, mode)
 
 
 @pytest.mark.parametrize(

@@ -98,3 +98,19 @@ def test_whole_number_takes_python_and_numpy_integers_only():
     for bad in (True, 2.0, "3", None, 0):
         with pytest.raises(ValidationError, match=r"n = .*: must be a whole number >= 1"):
             whole_number("n", bad, 1)
+
+
+def test_finite_number_takes_real_finite_numbers_within_its_bounds():
+    import numpy as np
+
+    from fabkit.params import finite_number
+
+    assert finite_number("x", np.float32(2.5)) == 2.5 and finite_number("x", 3, above=0) == 3.0
+    assert isinstance(finite_number("x", np.int64(4)), float)
+    assert finite_number("x", 0.0, at_least=0.0) == 0.0
+    for bad in (True, "1", None, np.array([1.0]), float("nan"), float("inf"), 0.0, -1.0):
+        with pytest.raises(ValidationError, match=r"x = .*: must be a finite number > 0 \(Pa\)"):
+            finite_number("x", bad, above=0.0, unit="Pa")
+    with pytest.raises(ValidationError, match=r"x = -0.5: must be a finite number >= 0$") as err:
+        finite_number("x", -0.5, at_least=0.0)
+    assert err.value.parameter == "x" and err.value.value == -0.5
