@@ -93,6 +93,11 @@ __all__ = [
 REFERENCE_OMEGA = 1.0
 #: Epoch added to link timestamps so that a backward clock jump cannot make them negative (s).
 LINK_EPOCH_S = 3600.0
+#: A loop whose intervals are this many periods off at the 99th percentile was stalled by the
+#: machine (another process held the cores: 40 ms at 50 Hz), not merely slow: a slow loop is
+#: steady. The report's ``jitter_ms.stalled`` says so, and timing figures from such a run are
+#: the machine's, not the controller's. Our choice, from the test machine (2 shared cores).
+STALL_PERIODS = 2.0
 
 
 def segment_gains(config: RigConfig, setup: ArmSetup) -> tuple[np.ndarray, np.ndarray]:
@@ -192,6 +197,19 @@ def _adversary(rng: np.random.Generator, n: int) -> np.ndarray:
     pick = rng.random(n) < 0.5
     out[pick] = rng.choice(choices, int(pick.sum()))
     return out
+
+
+def _jitter(intervals: np.ndarray, period: float) -> dict[str, Any]:
+    """The loop intervals' spread (ms) and whether the machine stalled the loop
+    (:data:`STALL_PERIODS`)."""
+    if not intervals.size:
+        return {"std": float("nan"), "p99_abs_dev": float("nan"), "stalled": False}
+    p99 = float(np.percentile(np.abs(intervals - period), 99))
+    return {
+        "std": float(np.std(intervals) * 1e3),
+        "p99_abs_dev": p99 * 1e3,
+        "stalled": p99 >= STALL_PERIODS * period,
+    }
 
 
 def _stats(values, scale: float = 1e3) -> dict[str, float | int]:
@@ -352,12 +370,7 @@ def _run(rig: Rig, duration_s: float, faults: HilFaults, seed: int, omega: float
         "fresh_updates": fresh,
         "held_updates": held,
         "latency_ms": _stats(latency),
-        "jitter_ms": {
-            "std": float(np.std(intervals) * 1e3) if intervals.size else float("nan"),
-            "p99_abs_dev": float(np.percentile(np.abs(intervals - period), 99) * 1e3)
-            if intervals.size
-            else float("nan"),
-        },
+        "jitter_ms": _jitter(intervals, period),
         "dropped_packets": int(dropped),
         "mocap": {
             "frames": mstats.frames,

@@ -97,7 +97,15 @@ def run(config_path, emulate, controller, duration, seed, mocap_loss, plant, as_
         ),
         ("loop rate", f"{report['loop_rate_hz']:.1f} Hz (target {report['rate_hz']:g} Hz)"),
         ("latency", f"median {lat['median']:.3f} ms, p99 {lat['p99']:.3f} ms"),
-        ("jitter", f"std {jit['std']:.3f} ms, p99 {jit['p99_abs_dev']:.3f} ms"),
+        (
+            "jitter",
+            f"std {jit['std']:.3f} ms, p99 {jit['p99_abs_dev']:.3f} ms"
+            + (
+                " (stalled: the machine held the loop; its timing is not the controller's)"
+                if jit.get("stalled")
+                else ""
+            ),
+        ),
         ("updates", f"{report['updates']} ({report['held_updates']} on held estimates)"),
         ("dropped packets", str(report["dropped_packets"])),
         (

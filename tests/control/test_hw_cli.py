@@ -32,11 +32,6 @@ def test_hw_run_with_the_example_config_prints_a_table():
     assert "six-segment arm (emulated, quasistatic arm)" in res.output and "latency" in res.output
 
 
-#: A loop interval this far off its 20 ms period (99th percentile, ms) means the machine
-#: stalled the test process (as in test_hw_hil), not that the loop is slow.
-STALL_MS = 40.0
-
-
 def unstalled_json_run(*args, attempts: int = 3):
     """``fabkit hw run ... --json``, run again (up to ``attempts``) while the machine stalled
     the loop; the last run's result and report."""
@@ -45,7 +40,7 @@ def unstalled_json_run(*args, attempts: int = 3):
         if res.exit_code != 0:
             return res, None
         report = json.loads(res.output)
-        if report["jitter_ms"]["p99_abs_dev"] < STALL_MS:
+        if not report["jitter_ms"]["stalled"]:  # hil.STALL_PERIODS
             break
     return res, report
 
@@ -91,3 +86,16 @@ def test_a_real_port_without_pyserial_names_the_package(tmp_path):
     res = invoke("hw", "probe", "--config", str(cfg))
     assert res.exit_code == 2
     assert "pyserial" in res.output or "cannot open serial port" in res.output
+
+
+def test_hw_run_says_when_the_machine_stalled_the_loop(monkeypatch):
+    """With the stall threshold at 0 every run reads as stalled: the table says its timing is
+    the machine's, and the JSON carries the flag."""
+    from fabkit.control.hw import hil
+
+    monkeypatch.setattr(hil, "STALL_PERIODS", 0.0)
+    res = invoke("hw", "run", "--config", str(EXAMPLE), "--emulate", "--duration", "0.5s")
+    assert res.exit_code == 0, res.output
+    assert "(stalled: the machine held the loop" in res.output
+    res = invoke("hw", "run", "--config", str(EXAMPLE), "--emulate", "--duration", "0.5s", "--json")
+    assert json.loads(res.output)["jitter_ms"]["stalled"] is True

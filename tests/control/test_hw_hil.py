@@ -43,12 +43,6 @@ def check_safety(report):
     assert report["serial_writes"] > 0
 
 
-#: A loop interval this far off its 20 ms period (99th percentile, ms) means the machine
-#: stalled the test process (the other test worker's numpy on a 2-core machine), not that the
-#: loop is slow: a loop that is slow but steady stays well under it.
-STALL_MS = 40.0
-
-
 def unstalled_run(*args, attempts: int = 3, fresh_share: float = 0.0, **kwargs):
     """:func:`run_hil`, run again (up to ``attempts``) while the machine stalled the loop, for
     the assertions on the loop rate; every run's safety is checked. A run without injected
@@ -58,7 +52,8 @@ def unstalled_run(*args, attempts: int = 3, fresh_share: float = 0.0, **kwargs):
     for _ in range(attempts):
         report = run_hil(*args, **kwargs)
         check_safety(report)
-        steady = report["jitter_ms"]["p99_abs_dev"] < STALL_MS
+        # stalled: the other test worker's numpy held the 2-core machine (hil.STALL_PERIODS)
+        steady = not report["jitter_ms"]["stalled"]
         if steady and report["fresh_updates"] >= fresh_share * report["updates"]:
             break
     return report
@@ -248,3 +243,19 @@ def _sibling_imports(module) -> set[str]:
         for node in ast.walk(tree)
         if isinstance(node, ast.ImportFrom) and node.level == 1 and node.module
     }
+
+
+def test_a_loop_held_by_the_machine_is_reported_stalled():
+    """jitter_ms.stalled: 99th-percentile deviation of STALL_PERIODS periods or more. A slow
+    but steady loop (every interval 30 ms at a 20 ms period) is not; one held 50 ms in 2 % of
+    its intervals is; an empty run is not."""
+    from fabkit.control.hw.hil import STALL_PERIODS, _jitter
+
+    period = 0.02
+    steady = _jitter(np.full(200, 0.03), period)
+    assert steady["stalled"] is False and steady["p99_abs_dev"] == pytest.approx(10.0)
+    held = np.full(200, period)
+    held[:4] = period + 0.05
+    stalled = _jitter(held, period)
+    assert stalled["stalled"] is True and stalled["p99_abs_dev"] >= STALL_PERIODS * period * 1e3
+    assert _jitter(np.zeros(0), period)["stalled"] is False
