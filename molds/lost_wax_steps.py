@@ -472,7 +472,9 @@ def _steps(
                 )
                 + (
                     f"Glue the {' and '.join(glued)} onto the {' and '.join(films)} (Fig. 3-21 "
-                    "d) and lay it, sensors up, on the cured layer (Fig. 3-21 e). "
+                    "d), their leads taped along it to its end at the base, and lay it, sensors "
+                    "up, on the cured layer (Fig. 3-21 e); hold the leads up out of the mold "
+                    "there, so that they leave the cast at the base. "
                     if glued and films
                     else f"Glue the {' and '.join(glued)} onto the cured layer (Fig. 3-21 d). "
                     if glued

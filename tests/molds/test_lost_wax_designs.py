@@ -751,8 +751,12 @@ def test_the_steps_say_where_each_embedded_part_goes(name, with_cores, on_a_laye
         assert (
             f"Lay the {part} on the cured layer" in laid
             or f"thread the {part} over the rods by its holes, lay it on the cured layer" in laid
-            or f"onto the {part} (Fig. 3-21 d) and lay it, sensors up, on the cured layer" in laid
+            or f"onto the {part} (Fig. 3-21 d), their leads taped along it to its end at the "
+            "base, and lay it, sensors up, on the cured layer"
+            in laid
         )
+    if name == "finger":  # the sensors' leads leave the cast at the base, not inside it
+        assert "hold the leads up out of the mold there" in laid
         assert part not in close
     if not with_cores:
         assert "Lay the wax core(s) with their rods into" in close
