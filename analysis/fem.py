@@ -243,6 +243,10 @@ class FemResult:
     blocking_force_N: np.ndarray | None
     settings: FemSettings
     source: str
+    #: with blocking: the tip's rotation and position against the plate (``angle_rad`` and
+    #: ``tip_position_m`` are always the free bend's)
+    blocked_angle_rad: np.ndarray | None = None
+    blocked_tip_position_m: np.ndarray | None = None
     #: ``sum(l_e / EI_e)`` over the span the moment acts on (:class:`BeamModel`).
     moment_compliance_rad_per_Nm: float = float("nan")
     info: dict[str, Any] = field(default_factory=dict)
@@ -272,6 +276,9 @@ class FemResult:
             }
             if self.blocking_force_N is not None:
                 row["blocking_force_N"] = float(self.blocking_force_N[i])
+            if self.blocked_angle_rad is not None:
+                row["blocked_angle_rad"] = float(self.blocked_angle_rad[i])
+                row["blocked_tip_position_m"] = self.blocked_tip_position_m[i].tolist()
             out["points"].append(row)
         return out
 
@@ -481,7 +488,9 @@ def bend(
     moments_Nm: np.ndarray | None = None,
 ) -> FemResult:
     """Static tip angle (and blocking force) for each pressure, ``M = G p`` over the chamber
-    span (``beam.moment_elements``; the whole beam, a tip moment, when it is ``None``).
+    span (``beam.moment_elements``; the whole beam, a tip moment, when it is ``None``). With
+    ``blocking`` each pressure is solved twice: free (``angle_rad``, ``tip_position_m``) and
+    against the plate (``blocking_force_N``, ``blocked_angle_rad``).
 
     ``moments_Nm`` overrides the pressure law (for tests against analytic moments)."""
     settings = settings if settings is not None else FemSettings()
@@ -505,8 +514,14 @@ def bend(
     angles = np.zeros(pressures.size)
     tips = np.zeros((pressures.size, 2))
     forces = np.zeros(pressures.size)
+    blocked_angles = np.zeros(pressures.size)
+    blocked_tips = np.zeros((pressures.size, 2))
     for i, m in enumerate(moments):
-        tips[i], angles[i], forces[i] = _solve_static(beam, settings, float(m), blocking)
+        tips[i], angles[i], _ = _solve_static(beam, settings, float(m), False)
+        if blocking:
+            blocked_tips[i], blocked_angles[i], forces[i] = _solve_static(
+                beam, settings, float(m), True
+            )
     log.debug("bend: %d pressures, %d elements", pressures.size, beam.elements)
     return FemResult(
         bending_stiffness_Nm2=beam.bending_stiffness_Nm2,
@@ -517,6 +532,8 @@ def bend(
         angle_rad=angles,
         tip_position_m=tips,
         blocking_force_N=forces if blocking else None,
+        blocked_angle_rad=blocked_angles if blocking else None,
+        blocked_tip_position_m=blocked_tips if blocking else None,
         settings=settings,
         source=beam.source,
         moment_compliance_rad_per_Nm=beam.moment_compliance_rad_per_Nm,

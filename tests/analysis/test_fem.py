@@ -58,7 +58,10 @@ def test_blocking_force_matches_linear_cantilever():
     m = 1e-3 * EI / L
     r = bend(beam(), [0.0], moments_Nm=[m], blocking=True)
     assert r.blocking_force_N[0] == pytest.approx(3 * m / (2 * L), rel=0.01)
-    assert abs(r.tip_position_m[0][1]) < 1e-12
+    assert abs(r.blocked_tip_position_m[0][1]) < 1e-12  # on the plate
+    # linear: the free tip turns M L / EI, the blocked one a quarter of it
+    assert r.angle_rad[0] == pytest.approx(m * L / EI, rel=0.01)
+    assert r.blocked_angle_rad[0] == pytest.approx(m * L / EI / 4, rel=0.02)
 
 
 def test_gravity_and_payload_match_cantilever_formulas():
@@ -116,7 +119,11 @@ def test_actuator_angle_grows_with_pressure_and_is_linear_when_small(ribbed):
     assert r.moment_Nm[2] == pytest.approx(r.actuation_gain_Nm_per_Pa * 2e4)
     blocked = analyze_fem(ribbed, pressures, blocking=True)
     assert np.all(np.diff(blocked.blocking_force_N) > 0)
-    assert np.all(blocked.angle_rad[1:] < r.angle_rad[1:])  # the plate holds the tip back
+    assert np.all(blocked.blocked_angle_rad[1:] < r.angle_rad[1:])  # the plate holds it back
+    # the free bend is reported unchanged beside the blocked one (--blocking added a column
+    # and silently replaced the angle with the blocked tip's)
+    np.testing.assert_array_equal(blocked.angle_rad, r.angle_rad)
+    np.testing.assert_array_equal(blocked.tip_position_m, r.tip_position_m)
 
 
 @pytest.mark.parametrize("name", ["ribbed", "cylindrical", "pleated", "fish_tail", "finger"])
