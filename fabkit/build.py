@@ -8,6 +8,7 @@ timed, progress goes through an optional callback, and the result is a :class:`B
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -121,8 +122,10 @@ def build_design(
     """Generate, check and write the fabrication package of ``design`` into ``out_dir``:
     ``actuator/`` (parts, chambers, manifest), ``molds/`` (the verified mold set of the design's
     process, as ``fabkit mold export`` writes it), ``BUILD.md`` with its previews, and the
-    summary files. ``features`` are the :class:`~fabkit.molds.features.MoldFeatures` (default
-    values when None). A failed mold check raises before anything is written."""
+    summary files. ``features`` are the :class:`~fabkit.molds.features.MoldFeatures` (the
+    design's ``[mold]`` table when None; given, they replace it, and ``design.toml`` records
+    the ones that differ from the defaults). A failed mold check raises before anything is
+    written."""
     from fabkit.actuators import get_morphology
     from fabkit.actuators.export import package_files, preview_png
     from fabkit.molds import buildsheet, get_process
@@ -140,7 +143,16 @@ def build_design(
         work()
         result.timings[name] = time.perf_counter() - start
 
-    run("validate", lambda: state.update(params=design.params()))
+    if features is not None:
+        defaults = type(features)().to_dict()
+        changed = {k: v for k, v in features.to_dict().items() if v != defaults[k]}
+        design = dataclasses.replace(design, mold=changed)
+        result.design = design
+
+    def validate() -> None:
+        state.update(params=design.params(), features=design.features())
+
+    run("validate", validate)
     morph = get_morphology(design.morphology)
     run("generate", lambda: state.update(actuator=morph.build(state["params"])))
 
@@ -159,7 +171,7 @@ def build_design(
     if process is not None:
 
         def molds() -> None:
-            state["molds"] = get_process(process).make(actuator, features)
+            state["molds"] = get_process(process).make(actuator, state["features"])
 
         def verify() -> None:
             # every pour, later pours in molds of their own included (as `mold export`)
@@ -245,7 +257,9 @@ def build_design(
 def _design_toml(design: Design, process: str | None) -> str:
     """The spec the package was made from, with the process that was used."""
     if design.process is None and process is not None:
-        design = Design(design.name, design.morphology, design.values, process, design.source)
+        design = Design(
+            design.name, design.morphology, design.values, process, design.source, mold=design.mold
+        )
     return design.to_toml()
 
 

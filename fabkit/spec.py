@@ -9,10 +9,13 @@ morphology = "pleated"
 pleat_count = 10
 length = "107.5mm"
 body_material = "mold-star-15"
+
+[mold]            # optional: mold features (fabkit.molds.features.MoldFeatures)
+wall = "4mm"
 ```
 
 Errors name the file and, where it can be found, the line. ``--set key=value`` overrides any
-parameter after loading.
+parameter after loading, ``--set mold.key=value`` a mold feature (where molds are made).
 """
 
 from __future__ import annotations
@@ -27,27 +30,39 @@ from typing import Any
 from fabkit.errors import SpecError, ValidationError
 from fabkit.suggest import did_you_mean
 
-_TOP_LEVEL = ("design", "params")
+_TOP_LEVEL = ("design", "params", "mold")
+#: ``--set`` keys with this prefix set mold features (``mold.wall=4mm``), others the design.
+MOLD_PREFIX = "mold."
 _DESIGN_KEYS = ("name", "morphology", "process", "notes")
 
 
 @dataclass(frozen=True)
 class Design:
-    """A named design: morphology plus the raw parameter mapping (validated on :meth:`params`)."""
+    """A named design: morphology plus the raw parameter mapping (validated on :meth:`params`)
+    and the raw mold features of its ``[mold]`` table (validated on :meth:`features`)."""
 
     name: str
     morphology: str
     values: Mapping[str, Any] = field(default_factory=dict)
     process: str | None = None
     source: str | None = None
+    mold: Mapping[str, Any] = field(default_factory=dict)
 
     def params(self):
         """The morphology's validated ``Params`` (raises ValidationError naming the culprit)."""
         from fabkit.actuators import get_morphology
 
-        cls = get_morphology(self.morphology).params_class
+        return self._validated(get_morphology(self.morphology).params_class, self.values)
+
+    def features(self):
+        """The validated ``MoldFeatures`` of the ``[mold]`` table (defaults where it is silent)."""
+        from fabkit.molds.features import MoldFeatures
+
+        return self._validated(MoldFeatures, self.mold)
+
+    def _validated(self, cls, values: Mapping[str, Any]):
         try:
-            return cls.from_mapping(self.values)
+            return cls.from_mapping(values)
         except ValidationError as exc:
             if self.source is None:
                 raise
@@ -61,13 +76,17 @@ class Design:
                 hint=exc.hint,
             ) from exc
 
-    def with_overrides(self, assignments: Iterable[str]) -> Design:
-        """A copy with ``key=value`` assignments applied to the parameters."""
-        values = dict(self.values)
+    def with_overrides(self, assignments: Iterable[str], *, mold: bool = False) -> Design:
+        """A copy with ``key=value`` assignments applied to the parameters; with ``mold``,
+        ``mold.key=value`` ones go to the mold features (else they name an unknown parameter)."""
+        values, features = dict(self.values), dict(self.mold)
         for text in assignments:
             key, value = parse_assignment(text)
-            values[key] = value
-        return Design(self.name, self.morphology, values, self.process, self.source)
+            if mold and key.startswith(MOLD_PREFIX):
+                features[key[len(MOLD_PREFIX) :]] = value
+            else:
+                values[key] = value
+        return Design(self.name, self.morphology, values, self.process, self.source, mold=features)
 
     def to_toml(self) -> str:
         """The spec as TOML text (round-trips through :func:`loads`)."""
@@ -80,6 +99,9 @@ class Design:
             lines.append(f"process = {_toml_value(self.process)}")
         lines += ["", "[params]"]
         lines += [f"{k} = {_toml_value(v)}" for k, v in self.values.items()]
+        if self.mold:
+            lines += ["", "[mold]"]
+            lines += [f"{k} = {_toml_value(v)}" for k, v in self.mold.items()]
         return "\n".join(lines) + "\n"
 
 
@@ -179,8 +201,11 @@ def loads(text: str, source: str | None = None) -> Design:
     params = data.get("params", {})
     if not isinstance(params, dict):
         raise SpecError("[params] must be a table", path=source)
+    mold = data.get("mold", {})
+    if not isinstance(mold, dict):
+        raise SpecError("[mold] must be a table of mold features", path=source)
     name = design.get("name", morphology)
-    return Design(str(name), morphology, params, design.get("process"), source)
+    return Design(str(name), morphology, params, design.get("process"), source, mold=mold)
 
 
 def _line_of(path: str, key: str) -> int | None:

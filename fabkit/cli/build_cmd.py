@@ -9,9 +9,6 @@ import click
 from fabkit.cli.common import json_option, set_option
 from fabkit.cli.output import emit_json
 
-#: ``--set`` keys with this prefix set mold features (as for ``fabkit mold export``).
-FEATURE_PREFIX = "mold."
-
 
 @click.command()
 @click.argument("spec_path", required=False, type=click.Path(dir_okay=False))
@@ -36,24 +33,17 @@ def build(spec_path, out_dir, assignments, fmt, force, as_json) -> None:
     from fabkit import spec
     from fabkit.build import STAGES, build_design
     from fabkit.cli.output import progress_bar
-    from fabkit.molds.features import MoldFeatures
 
-    feature_sets = [a for a in assignments if a.startswith(FEATURE_PREFIX)]
-    design_sets = tuple(a for a in assignments if not a.startswith(FEATURE_PREFIX))
     design = spec.load(spec_path) if spec_path else spec.default_design()
-    design = design.with_overrides(design_sets)
-    features = MoldFeatures.from_mapping(
-        dict(spec.parse_assignment(a[len(FEATURE_PREFIX) :]) for a in feature_sets)
-    )
+    # mold.KEY=VALUE sets go to the design's [mold] table, so design.toml records them
+    design = design.with_overrides(assignments, mold=True)
     with progress_bar(disable=as_json) as bar:
         task = bar.add_task("build", total=len(STAGES))
 
         def progress(stage: str, index: int, total: int) -> None:
             bar.update(task, completed=index, total=total, description=stage)
 
-        result = build_design(
-            design, out_dir, fmt=fmt, force=force, features=features, progress=progress
-        )
+        result = build_design(design, out_dir, fmt=fmt, force=force, progress=progress)
     if as_json:
         emit_json(result.to_dict())
         return

@@ -85,8 +85,15 @@ set_option = click.option(
 )
 
 
-def resolve_design(morphology: str | None, spec_path: str | None, assignments: tuple[str, ...]):
-    """The design named by a morphology and/or a spec file, with ``--set`` overrides applied."""
+def resolve_design(
+    morphology: str | None,
+    spec_path: str | None,
+    assignments: tuple[str, ...],
+    *,
+    mold: bool = False,
+):
+    """The design named by a morphology and/or a spec file, with ``--set`` overrides applied
+    (``mold.KEY=VALUE`` ones to its mold features with ``mold``, where molds are made)."""
     from fabkit import spec
 
     if spec_path is not None:
@@ -101,4 +108,4 @@ def resolve_design(morphology: str | None, spec_path: str | None, assignments: t
         design = spec.design_for(morphology)
     else:
         raise ValidationError("name a morphology or pass --spec FILE", parameter="MORPH")
-    return design.with_overrides(assignments)
+    return design.with_overrides(assignments, mold=mold)

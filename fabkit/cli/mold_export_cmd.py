@@ -7,9 +7,6 @@ import click
 from fabkit.cli.common import json_option, resolve_design, set_option, spec_option
 from fabkit.cli.output import emit_json
 
-#: ``--set`` keys with this prefix set mold features (``mold.wall=4mm``), others the design.
-FEATURE_PREFIX = "mold."
-
 
 @click.command("export")
 @click.argument("morph", required=False)
@@ -37,16 +34,10 @@ def export(morph, spec_path, assignments, process, out_dir, force, as_json) -> N
     from fabkit.build import resolve_process
     from fabkit.errors import ValidationError
     from fabkit.molds.export import export_mold_set, make_mold_set
-    from fabkit.molds.features import MoldFeatures
     from fabkit.molds.printability import printability_warnings
-    from fabkit.spec import parse_assignment
 
-    feature_sets = [a for a in assignments if a.startswith(FEATURE_PREFIX)]
-    design_sets = tuple(a for a in assignments if not a.startswith(FEATURE_PREFIX))
-    design = resolve_design(morph, spec_path, design_sets)
-    features = MoldFeatures.from_mapping(
-        dict(parse_assignment(a[len(FEATURE_PREFIX) :]) for a in feature_sets)
-    )
+    design = resolve_design(morph, spec_path, assignments, mold=True)
+    features = design.features()  # the spec's [mold] table and the mold.KEY=VALUE sets
     actuator = get_morphology(design.morphology).build(design.params())
     if process is None:  # the design's, else the one `fabkit build` would choose
         process, notes = resolve_process(design, actuator)

@@ -230,6 +230,26 @@ def test_build_default_design(runner, tmp_path):
     assert check.exit_code == 0, check.output
 
 
+def test_build_records_its_mold_features_so_design_toml_rebuilds_it(runner, tmp_path):
+    """``--set mold.wall=4mm`` lands in design.toml's [mold] table; building from that file
+    gives the same molds (it was silently dropped: the rebuild had 3 mm walls)."""
+    first, second = tmp_path / "a", tmp_path / "b"
+    made = runner.invoke(
+        cli, ["build", "--out", str(first), "--set", "mold.wall=4mm", "--set", "length=100mm"]
+    )
+    assert made.exit_code == 0, made.output
+    toml = (first / "design.toml").read_text()
+    assert "[mold]" in toml and 'wall = "4mm"' in toml
+    again = runner.invoke(cli, ["build", str(first / "design.toml"), "--out", str(second)])
+    assert again.exit_code == 0, again.output
+    walls = [
+        json.loads((d / "molds/manifest.json").read_text())["features"]["wall"]
+        for d in (first, second)
+    ]
+    assert walls == [4.0, 4.0]
+    assert (first / "molds/cast.stl").read_bytes() == (second / "molds/cast.stl").read_bytes()
+
+
 def test_build_fails_on_a_mold_check_and_writes_nothing(runner, tmp_path, monkeypatch):
     """A mold part moved 2 mm into the cast fails verification: exit 2, one line, no files."""
     from fabkit.molds import lost_wax

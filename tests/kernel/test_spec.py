@@ -97,3 +97,38 @@ def test_a_morphology_that_is_not_text_lists_every_morphology():
 def test_an_empty_spec_path_is_named():
     with pytest.raises(SpecError, match="the spec path is empty"):
         spec.load("")
+
+
+MOLD_TABLE = """
+[mold]
+wall = "4mm"
+clearance = 0.3
+"""
+WITH_MOLD = GOOD + MOLD_TABLE
+
+
+def test_a_mold_table_gives_the_mold_features_and_round_trips(tmp_path):
+    design = spec.loads(WITH_MOLD)
+    f = design.features()
+    assert f.wall == pytest.approx(4.0) and f.clearance == pytest.approx(0.3)
+    again = spec.loads(design.to_toml())
+    assert again.mold == design.mold and again.features() == f
+    # without one the defaults, and --set mold.KEY=VALUE lands in it where molds are made
+    plain = spec.loads(GOOD)
+    assert plain.features() == type(f)()
+    moved = plain.with_overrides(["mold.wall=5mm", "pleat_count=9"], mold=True)
+    assert moved.features().wall == pytest.approx(5.0) and moved.values["pleat_count"] == 9
+    assert "[mold]" in moved.to_toml() and 'wall = "5mm"' in moved.to_toml()
+    # elsewhere a mold.* key is just an unknown parameter
+    with pytest.raises(ValidationError, match=r"mold\.wall"):
+        plain.with_overrides(["mold.wall=5mm"]).params()
+
+
+def test_a_bad_mold_feature_names_the_file_and_line(tmp_path):
+    path = tmp_path / "d.toml"
+    path.write_text(WITH_MOLD.replace('wall = "4mm"', "wal = 4"))
+    with pytest.raises(SpecError, match=r"wal") as err:
+        spec.load(path).features()
+    assert err.value.line == WITH_MOLD.splitlines().index('wall = "4mm"') + 1
+    with pytest.raises(SpecError, match=r"\[mold\] must be a table"):
+        spec.loads("mold = 3\n" + GOOD)
