@@ -173,7 +173,11 @@ class FingerParams(Params):
         if 2 * self.film_margin >= self.width:
             yield self.fail("film_margin", "leaves no film across the width")
         if self.film_thickness + w > c:
-            yield self.fail("base_layer_thickness", f"must exceed film + min_wall = {w:g} mm")
+            yield self.fail(
+                "base_layer_thickness",
+                f"must be at least film_thickness + min_wall = {self.film_thickness:g} + {w:g} "
+                f"= {self.film_thickness + w:g} mm",
+            )
         deepest = max(self.bend_pocket_thickness, self.force_seat_depth)
         if b - deepest < -c / 2 + w - 1e-9:
             yield self.fail(

@@ -93,3 +93,11 @@ def test_valid_params_give_clean_geometry(n, pt, gap, ct, fillet):
         assume(False)
     act = finger.build(p, segments=16)
     assert act.check() == []
+
+
+def test_a_film_too_thick_for_the_base_layer_names_the_limit():
+    """The message gave min_wall alone (``must exceed film + min_wall = 0.8 mm`` beside a 4 mm
+    layer); it gives the sum it compares against."""
+    with pytest.raises(ValidationError, match=r"base_layer_thickness = 4: .* = 5\.8 mm"):
+        finger.FingerParams(film_thickness=5.0)
+    finger.FingerParams(film_thickness=1.0)  # 1.0 + 0.8 under 4: allowed
