@@ -353,6 +353,13 @@ def chamber_model(actuator: Actuator, side: str = "agonist") -> ChamberModel:
             value=actuator.morphology,
         )
     chambers = [c for c in actuator.chambers if c.side == side]
+    if not actuator.chambers:
+        raise ValidationError(
+            f"the {actuator.morphology} design has no chamber: nothing pressurises it, so it "
+            "has no bending law",
+            parameter="morphology",
+            value=actuator.morphology,
+        )
     if not chambers:
         have = sorted({c.side for c in actuator.chambers})
         raise ValidationError(

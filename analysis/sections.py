@@ -131,6 +131,13 @@ class SectionProperties:
         return float(np.sum(self.mass_per_length_kg_m * self.station_width_m()))
 
     def _side(self, table: Mapping[str, np.ndarray], side: str) -> np.ndarray:
+        if not table:
+            raise ValidationError(
+                f"the {self.morphology} design has no chamber: nothing pressurises it, so it "
+                "has no bending law",
+                parameter="morphology",
+                value=self.morphology,
+            )
         if side not in table:
             raise ValidationError(
                 f"side = {side!r}: this {self.morphology} actuator has chambers on "

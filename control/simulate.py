@@ -77,11 +77,14 @@ def simulate_arm(
         if not (math.isfinite(value) and value > 0):
             raise ValidationError(f"{name} = {value:g}: must be > 0", parameter=name, value=value)
     if trajectory == "sine" and omega * dt >= math.pi:
+        # the pair breaks the rule; name the one further from its default (10 ms, 1 rad/s)
+        name, value = ("dt", dt) if dt / 0.01 >= omega / 1.0 else ("omega", omega)
         raise ValidationError(
-            f"omega = {omega:g} rad/s: a sine sampled every {dt:g} s must stay below the Nyquist "
-            f"limit pi / dt = {math.pi / dt:.4g} rad/s",
-            parameter="omega",
-            value=omega,
+            f"{name} = {value:g}: a sine of omega = {omega:g} rad/s sampled every dt = {dt:g} s "
+            f"must stay below the Nyquist limit pi / dt = {math.pi / dt:.4g} rad/s (shorten dt "
+            "or lower omega)",
+            parameter=name,
+            value=value,
         )
     if duration_s / dt > MAX_CONTROL_STEPS:
         raise ValidationError(

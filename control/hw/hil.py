@@ -245,13 +245,13 @@ def run_hil(
     if controller != "curvature":
         raise ValidationError(
             f"controller = {controller!r}: the rig runs 'curvature' (the cascaded PI of 5.3.2)",
-            parameter="--controller",
+            parameter="controller",
             value=controller,
         )
     if not (math.isfinite(duration_s) and 0 < duration_s <= 3600):
         raise ValidationError(
-            f"duration = {duration_s!r} s: must be in (0, 3600]",
-            parameter="--duration",
+            f"duration_s = {duration_s!r}: must be in (0, 3600] s",
+            parameter="duration_s",
             value=duration_s,
         )
     faults = faults or HilFaults()

@@ -441,11 +441,13 @@ def calibrate(
     how closely each Jrk's feedback followed its target."""
     if isinstance(levels, bool) or not isinstance(levels, int) or not 2 <= levels <= 21:
         raise ValidationError(
-            f"levels = {levels!r}: need 2..21", parameter="--levels", value=levels
+            f"levels = {levels!r}: must be a whole number from 2 to 21",
+            parameter="levels",
+            value=levels,
         )
     if not (math.isfinite(settle_s) and 0 < settle_s <= 60):
         raise ValidationError(
-            f"settle = {settle_s!r} s: must be in (0, 60]", parameter="--settle", value=settle_s
+            f"settle_s = {settle_s!r}: must be in (0, 60] s", parameter="settle_s", value=settle_s
         )
     clock = time.monotonic
     kw = {"faults": HilFaults(), "seed": seed, "clock": clock, "plant": plant}

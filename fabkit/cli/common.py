@@ -55,9 +55,13 @@ def options_named(names: dict[str, str]) -> Iterator[None]:
         option = names.get(exc.parameter or "")
         if option is None:
             raise
-        raise ValidationError(
-            f"{option}: {exc}", parameter=option, value=exc.value, hint=exc.hint
-        ) from exc
+        text = str(exc)
+        # a message that opens with the bare parameter name takes the option's in its place
+        # (``steps: depth -1 m`` -> ``--steps: depth -1 m``, not ``--steps: steps: ...``)
+        own = exc.parameter or ""
+        doubled = text.startswith(f"{own}:")
+        text = option + text[len(own) :] if doubled else f"{option}: {text}"
+        raise ValidationError(text, parameter=option, value=exc.value, hint=exc.hint) from exc
 
 
 def _note_json(ctx: click.Context, _param: click.Parameter, value: bool) -> bool:

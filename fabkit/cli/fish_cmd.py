@@ -289,7 +289,8 @@ def _steps(text: str) -> list[float]:
     from fabkit.units import parse_quantity
 
     try:
-        return [parse_quantity(s.strip(), "m", parameter="--steps") for s in text.split(",") if s]
+        # an empty item (``2.2,,2``) is an error, as in ``modem range --distances``
+        return [parse_quantity(s.strip(), "m", parameter="--steps") for s in text.split(",")]
     except ValidationError:
         raise
     except ValueError as exc:

@@ -71,7 +71,8 @@ def run(config_path, emulate, controller, duration, seed, mocap_loss, plant, as_
 
     config, emulated = _rig(config_path, emulate)
     # an aborted run raises HilAborted; with --json its error object carries the report
-    with options_named({"natnet_emulator.loss": "--mocap-loss"}):
+    named = {"natnet_emulator.loss": "--mocap-loss", "duration_s": "--duration"}
+    with options_named({**named, "controller": "--controller"}):
         report = run_hil(
             config,
             duration_s=parse_quantity(duration, "s", parameter="--duration"),
@@ -160,13 +161,14 @@ def calibrate(config_path, emulate, levels, settle, plant, as_json) -> None:
     from fabkit.units import parse_quantity
 
     config, emulated = _rig(config_path, emulate)
-    result = calibrate_rig(
-        config,
-        emulate=emulated,
-        levels=levels,
-        settle_s=parse_quantity(settle, "s", parameter="--settle"),
-        plant=plant,
-    )
+    with options_named({"levels": "--levels", "settle_s": "--settle"}):
+        result = calibrate_rig(
+            config,
+            emulate=emulated,
+            levels=levels,
+            settle_s=parse_quantity(settle, "s", parameter="--settle"),
+            plant=plant,
+        )
     if as_json:
         emit_json(result)
         return

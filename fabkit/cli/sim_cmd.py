@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from fabkit.cli.common import json_option
+from fabkit.cli.common import json_option, options_named
 from fabkit.cli.output import emit_json, emit_table
 
 
@@ -40,14 +40,15 @@ def arm(plant, controller, trajectory, omega, duration, dt, as_json) -> None:
     from fabkit.control.simulate import simulate_arm
     from fabkit.units import parse_quantity
 
-    result = simulate_arm(
-        plant,
-        controller,
-        trajectory,
-        omega=parse_quantity(omega, "rad/s", parameter="--omega", positive=True),
-        duration_s=parse_quantity(duration, "s", parameter="--duration", positive=True),
-        dt=parse_quantity(dt, "s", parameter="--dt", positive=True),
-    )
+    with options_named({"dt": "--dt", "omega": "--omega", "duration_s": "--duration"}):
+        result = simulate_arm(
+            plant,
+            controller,
+            trajectory,
+            omega=parse_quantity(omega, "rad/s", parameter="--omega", positive=True),
+            duration_s=parse_quantity(duration, "s", parameter="--duration", positive=True),
+            dt=parse_quantity(dt, "s", parameter="--dt", positive=True),
+        )
     if as_json:
         emit_json(result)
         return

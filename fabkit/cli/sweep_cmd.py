@@ -6,7 +6,7 @@ from pathlib import Path
 
 import click
 
-from fabkit.cli.common import json_option
+from fabkit.cli.common import json_option, options_named
 from fabkit.cli.output import emit_json
 
 
@@ -45,15 +45,16 @@ def sweep(spec_path, out_dir, workers, scheduler, resume, force, plot, as_json) 
         def progress(done: int, total: int) -> None:
             bar.update(task, completed=done, total=total)
 
-        summary = run_sweep(
-            spec,
-            out_dir,
-            workers=workers,
-            scheduler=scheduler,
-            resume=resume,
-            force=force,
-            progress=progress,
-        )
+        with options_named({"workers": "--workers"}):
+            summary = run_sweep(
+                spec,
+                out_dir,
+                workers=workers,
+                scheduler=scheduler,
+                resume=resume,
+                force=force,
+                progress=progress,
+            )
     csv_path = export_csv(out_dir, force=True)
     data = summary.to_dict()
     data["csv_path"] = str(csv_path)

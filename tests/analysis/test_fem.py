@@ -216,3 +216,11 @@ def test_a_coarse_step_response_follows_the_fine_one():
     on_fine = np.interp(coarse.time_s, fine.time_s, fine.angle_rad)
     assert np.max(np.abs(coarse.angle_rad - on_fine)) < 0.05 * fine.static_angle_rad
     assert coarse.angle_rad.min() > -0.01 * fine.static_angle_rad
+
+
+def test_a_design_without_chambers_is_refused_by_name():
+    """The printed hand has no chamber: the error said ``side = 'agonist'`` instead."""
+    m = get_morphology("hand")
+    with pytest.raises(ValidationError, match=r"the hand design has no chamber") as err:
+        analyze_fem(m.build(m.params_class()), [1e3])
+    assert err.value.parameter == "morphology"

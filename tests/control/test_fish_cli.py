@@ -90,7 +90,9 @@ def test_bad_input_is_one_line():
             ["--steps", "2.2", "--relay-duration", "5"],
             r"--relay-duration: duration_s = 5 s: .* needs 3",
         ),
-        (["--steps", ","], r"--steps: need at least one depth step"),
+        (["--steps", ","], r"--steps = '': expected a finite number"),
+        (["--steps", "2.2,,2"], r"--steps = '': expected a finite number"),  # was run as 2 steps
+        (["--steps", "-1,2"], r"error: --steps: depth -1 m must lie between"),  # not steps: steps:
     ],
 )
 def test_depth_errors_name_their_option(args, message):

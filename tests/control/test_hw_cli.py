@@ -72,7 +72,8 @@ def test_hw_calibrate_prints_the_toml_line():
 
 def test_errors_exit_2_with_one_line(tmp_path):
     res = invoke("hw", "run", "--duration", "-1")
-    assert res.exit_code == 2 and res.output.startswith("error: duration")
+    # the option the user typed first, then the library parameter it set
+    assert res.exit_code == 2 and res.output.startswith("error: --duration: duration_s = -1")
     res = invoke("hw", "run", "--config", str(tmp_path / "nope.toml"))
     assert res.exit_code == 2 and "cannot read rig config" in res.output
     res = invoke("hw", "run", "--mocap-loss", "1.5", "--duration", "1")

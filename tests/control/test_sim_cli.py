@@ -73,6 +73,11 @@ def test_a_diverging_loop_is_an_error_not_a_number():
 
 
 def test_a_sine_above_the_nyquist_limit_is_refused():
-    with pytest.raises(ValidationError, match=r"omega = 1e\+09 rad/s: .* Nyquist"):
+    with pytest.raises(ValidationError, match=r"omega = 1e\+09: .* Nyquist") as err:
         simulate_arm("pcc", "curvature", "sine", omega=1e9)
+    assert err.value.parameter == "omega"
+    # a long period breaks it too, and is named: it was blamed on omega
+    with pytest.raises(ValidationError, match=r"dt = 20: .* Nyquist") as err:
+        simulate_arm("pcc", "curvature", "sine", dt=20.0, duration_s=50.0)
+    assert err.value.parameter == "dt"
     assert simulate_arm("pcc", "curvature", "step", omega=1e9, duration_s=0.1)["l2_rad"] >= 0
