@@ -111,6 +111,7 @@ def _usage_json(exc: click.UsageError) -> str:
     name = None if param is None else (param.opts or [param.name])[0]
     body = {"type": type(exc).__name__, "message": exc.format_message(), "hint": None}
     body["parameter"] = name
+    body["value"] = None  # every error object has the same five keys (README)
     return json.dumps({"error": body})
 
 
@@ -121,6 +122,8 @@ def _error_json(exc) -> str:
     import json
 
     body = {"type": type(exc).__name__, "message": str(exc), "hint": getattr(exc, "hint", None)}
+    # the same five keys on every error object (README), null where the error names none
+    body.update(parameter=None, value=None)
     if isinstance(exc, OSError) and exc.filename is not None:
         body["value"] = str(exc.filename)
     for key in ("parameter", "value"):

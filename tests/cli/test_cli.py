@@ -82,7 +82,18 @@ def test_a_usage_error_under_json_is_a_json_object_too(runner, args, parameter):
     assert bad.exit_code == 2
     err = json.loads(bad.stdout)["error"]
     assert err["parameter"] == parameter and err["message"]
+    assert set(err) == {"type", "message", "hint", "parameter", "value"}  # the README's five
     assert "Usage:" in bad.stderr
+
+
+def test_every_json_error_object_has_the_five_keys(runner, tmp_path):
+    """A file error (an export into a folder that is there) left out parameter and value."""
+    out = tmp_path / "x"
+    assert runner.invoke(cli, ["actuator", "export", "ribbed", "--out", str(out)]).exit_code == 0
+    bad = runner.invoke(cli, ["actuator", "export", "ribbed", "--out", str(out), "--json"])
+    assert bad.exit_code == 2
+    err = json.loads(bad.stdout)["error"]
+    assert set(err) >= {"type", "message", "hint", "parameter", "value"}, err
 
 
 def test_an_os_error_under_json_is_a_json_object_naming_the_file(runner, tmp_path):
