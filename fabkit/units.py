@@ -43,17 +43,23 @@ _UNITS: dict[str, tuple[str, float]] = {
     "g": ("mass", 1e-3),
     "n": ("force", 1.0),
     "hz": ("frequency", 1.0),
+    "khz": ("frequency", 1e3),
+    "m/s": ("velocity", 1.0),
+    "cm/s": ("velocity", 1e-2),
+    "mm/s": ("velocity", 1e-3),
+    "db": ("level", 1.0),  # decibels are read as given: a level, not a factor
+    "%": ("dimensionless", 1e-2),
     "rad/s": ("frequency", 1.0 / (2.0 * 3.141592653589793)),  # angular: 1 Hz = 2 pi rad/s
     "": ("dimensionless", 1.0),
 }
 
 #: How messages spell a unit symbol (the table's keys are lower case).
-_SPELLING = {"pa": "Pa", "kpa": "kPa", "mpa": "MPa", "n": "N", "hz": "Hz"}
+_SPELLING = {"pa": "Pa", "kpa": "kPa", "mpa": "MPa", "n": "N", "hz": "Hz", "khz": "kHz", "db": "dB"}
 
 #: The unit an error suggests for a bare number, by the unit it is parsed into.
 _EXAMPLE_UNIT = {"m": "mm", "pa": "kPa"}
 
-_NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([A-Za-z0-9/]*)\s*$")
+_NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([A-Za-z0-9/%]*)\s*$")
 
 
 def _spelled(unit: str) -> str:

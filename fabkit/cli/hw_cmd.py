@@ -57,10 +57,10 @@ def hw() -> None:
 )
 @click.option(
     "--mocap-loss",
-    type=FiniteFloat(),
+    type=FiniteFloat(unit=""),
     default=0.0,
     show_default=True,
-    help="Emulated motion-capture frame loss, a fraction in [0, 1).",
+    help="Emulated motion-capture frame loss, a fraction in [0, 1) (or a share: 30%).",
 )
 @plant_option
 @json_option

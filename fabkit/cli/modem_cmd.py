@@ -20,17 +20,31 @@ def modem() -> None:
 @click.option("--yaw", type=click.IntRange(-3, 3), default=0, show_default=True)
 @click.option("--video", is_flag=True, help="Request video recording.")
 @click.option("--out", "out", required=True, type=click.Path(dir_okay=False), help="WAV file.")
-@click.option("--rate", type=int, default=250_000, show_default=True, help="Sample rate, Hz.")
+@click.option(
+    "--rate",
+    type=FiniteFloat(lo=1.0, unit="hz"),
+    default=250_000,
+    show_default=True,
+    help="Sample rate, Hz (units allowed: 250kHz).",
+)
 @click.option("--force", is_flag=True, help="Overwrite an existing file.")
 @json_option
 def encode(thrust, frequency, pitch, yaw, video, out, rate, force, as_json) -> None:
     """Write one command word as an FSK WAV (1.0 s, full scale)."""
     from fabkit.control.fish.commands import Command, encode_word
     from fabkit.control.fish.modem_tx import transmit, write_wav
+    from fabkit.errors import ValidationError
 
     freq = int(frequency) if frequency.isdigit() else frequency
     command = Command(thrust=thrust, frequency=freq, pitch=pitch, yaw=yaw, video=video)
     word = encode_word(command)
+    if not float(rate).is_integer():
+        raise ValidationError(
+            f"--rate = {rate:g} Hz: a sample rate is a whole number of Hz",
+            parameter="--rate",
+            value=rate,
+        )
+    rate = int(rate)
     with options_named({"sample_rate": "--rate"}):
         write_wav(out, transmit([word], rate), rate, force=force)
     data = {"word": word, "word_hex": f"0x{word:04x}", "command": command.to_dict(), "out": out}
@@ -80,15 +94,18 @@ def decode(file, fixed_point, as_json) -> None:
 )
 @click.option("--words", "count", type=click.IntRange(1, 100_000), default=250, show_default=True)
 @click.option(
-    "--snr", type=FiniteFloat(), default=None, help="In-band SNR, dB (replaces ambient noise)."
+    "--snr",
+    type=FiniteFloat(unit="db"),
+    default=None,
+    help="In-band SNR, dB (replaces ambient noise; 10 or 10dB).",
 )
 @click.option("--motor", is_flag=True, help="Add the fish motor's broadband noise.")
 @click.option(
     "--doppler",
-    type=FiniteFloat(lo=-100.0, hi=100.0),
+    type=FiniteFloat(lo=-100.0, hi=100.0, unit="m/s"),
     default=0.0,
     show_default=True,
-    help="Closing speed, m/s.",
+    help="Closing speed, m/s (units allowed: 1m/s, 50cm/s).",
 )
 @click.option("--fixed-point", is_flag=True, help="Use the microcontroller's integer arithmetic.")
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)

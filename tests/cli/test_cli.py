@@ -403,3 +403,16 @@ def test_a_finite_float_option_with_a_unit_takes_units():
     for bad, why in (("10kPa", "not a length"), ("1e999m", "finite"), ("5cm", r"\[0.1, inf\]")):
         with pytest.raises(click.BadParameter, match=why):
             metres.convert(bad, None, None)
+
+
+def test_the_modem_and_rig_options_take_their_units(runner):
+    """--rate 250kHz, --doppler 1m/s, --snr 10dB and --mocap-loss 30% were refused as not
+    numbers; a unit of the wrong kind is named with one that fits."""
+    bad = runner.invoke(cli, ["modem", "simulate", "--doppler", "1kPa"])
+    assert bad.exit_code == 2 and "unit 'kPa' is not a velocity (want e.g. m/s)" in bad.output
+    ok = runner.invoke(
+        cli, ["modem", "simulate", "--doppler", "1m/s", "--snr", "10dB", "--words", "5"]
+    )
+    assert ok.exit_code == 0, ok.output
+    half = runner.invoke(cli, ["modem", "encode", "--rate", "2.5Hz", "--out", "x.wav"])
+    assert half.exit_code == 2 and "whole number of Hz" in half.output

@@ -19,6 +19,11 @@ from fabkit.units import convert, m_to_mm, mm3_to_ml, mm_to_m, parse_quantity
         ("12", "mm", 12.0),
         ("1e-3 m", "mm", 1.0),
         (" -3.5 mm ", "mm", -3.5),
+        ("250kHz", "hz", 250_000.0),
+        ("50cm/s", "m/s", 0.5),
+        ("10dB", "db", 10.0),
+        ("-3 dB", "db", -3.0),
+        ("30%", "", 0.3),
     ],
 )
 def test_parse_quantity(text, unit, expected):
