@@ -145,7 +145,62 @@ def cli(ctx: click.Context, debug: bool) -> None:
     """fabkit: soft fluidic elastomer robots from parameters to molds, analysis and control."""
     ctx.ensure_object(dict)
     ctx.obj["debug"] = debug
-    logging.basicConfig(level=logging.DEBUG if debug else logging.WARNING)
+    if debug:
+        logging.basicConfig(level=logging.DEBUG)
+    else:
+        _log_like_the_cli()
+
+
+#: A library warning repeated in one run (the same message template) is shown this often, then
+#: once more to say that the rest are left out.
+LOG_REPEATS = 3
+
+
+class _CliLogFormat(logging.Formatter):
+    """``warning [mocap_frames]: ...``: the CLI's own style, the module as the code."""
+
+    def format(self, record: logging.LogRecord) -> str:
+        code = record.name.rsplit(".", 1)[-1]
+        return f"{record.levelname.lower()} [{code}]: {record.getMessage()}"
+
+
+class _Repeats(logging.Filter):
+    """Lets each message template through :data:`LOG_REPEATS` times, then says the rest of it
+    are left out (a lost mocap stream warns every period)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.seen: dict[tuple[str, str], int] = {}
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        key = (record.name, str(record.msg))
+        count = self.seen[key] = self.seen.get(key, 0) + 1
+        if count == LOG_REPEATS + 1:
+            record.msg = f"{record.msg} (repeated; further ones not shown)"
+        return count <= LOG_REPEATS + 1
+
+
+class _StderrHandler(logging.StreamHandler):
+    """Writes to the ``sys.stderr`` of the moment (a test runner swaps it per invocation)."""
+
+    fabkit_cli = True
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.stream = sys.stderr  # not setStream: it flushes the old one, maybe closed
+        super().emit(record)
+
+
+def _log_like_the_cli() -> None:
+    """Warnings of the library on stderr in the CLI's style, repeats held back."""
+    root = logging.getLogger()
+    for handler in list(root.handlers):
+        if getattr(handler, "fabkit_cli", False):
+            root.removeHandler(handler)
+    handler = _StderrHandler()
+    handler.setFormatter(_CliLogFormat())
+    handler.addFilter(_Repeats())
+    root.addHandler(handler)
+    root.setLevel(logging.WARNING)
 
 
 def debug_first(args: list[str]) -> list[str]:

@@ -416,3 +416,15 @@ def test_the_modem_and_rig_options_take_their_units(runner):
     assert ok.exit_code == 0, ok.output
     half = runner.invoke(cli, ["modem", "encode", "--rate", "2.5Hz", "--out", "x.wav"])
     assert half.exit_code == 2 and "whole number of Hz" in half.output
+
+
+def test_library_warnings_print_in_the_cli_style_and_repeats_are_held_back(runner):
+    """A lost mocap stream warned every period as raw ``WARNING:fabkit.control...`` lines."""
+    from fabkit.cli.main import LOG_REPEATS
+
+    res = runner.invoke(cli, ["hw", "run", "--emulate", "--duration", "2s", "--mocap-loss", "0.9"])
+    assert res.exit_code == 0, res.output
+    lines = [ln for ln in res.stderr.splitlines() if "no good frame for" in ln]
+    assert lines and all(ln.startswith("warning [mocap_frames]: ") for ln in lines)
+    assert "WARNING:fabkit" not in res.stderr
+    assert len(lines) <= LOG_REPEATS + 1 and "further ones not shown" in lines[-1]
