@@ -42,7 +42,8 @@ def show(morph, spec_path, assignments, as_json) -> None:
     act = get_morphology(design.morphology).build(params)
     summary = act.summary()
     if as_json:
-        emit_json(summary)
+        # each parameter's unit, bounds and doc beside its value (Params.describe())
+        emit_json({**summary, "param_specs": type(params).describe()})
         return
     dims = summary["dimensions_mm"]
     rows = [

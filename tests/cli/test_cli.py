@@ -428,3 +428,13 @@ def test_library_warnings_print_in_the_cli_style_and_repeats_are_held_back(runne
     assert lines and all(ln.startswith("warning [mocap_frames]: ") for ln in lines)
     assert "WARNING:fabkit" not in res.stderr
     assert len(lines) <= LOG_REPEATS + 1 and "further ones not shown" in lines[-1]
+
+
+def test_actuator_show_json_gives_each_parameters_unit(runner):
+    """The README said the units were listed under params, which holds bare values."""
+    res = runner.invoke(cli, ["actuator", "show", "ribbed", "--json"])
+    assert res.exit_code == 0
+    data = json.loads(res.stdout)
+    specs = {row["name"]: row for row in data["param_specs"]}
+    assert specs["length"]["unit"] == "mm" and specs["length"]["min"] == 5.0
+    assert set(specs) == set(data["params"])
