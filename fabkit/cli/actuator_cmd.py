@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import click
 
 from fabkit.cli.common import json_option, resolve_design, set_option, spec_option
@@ -107,5 +109,5 @@ def export(morph, spec_path, assignments, out_dir, fmt, preview, force, as_json)
         return
     click.echo(
         f"wrote {len(manifest['parts'])} parts and {len(manifest['chambers'])} chambers "
-        f"to {out_dir}/ ({fmt})"
+        f"to {Path(out_dir)}/ ({fmt})"
     )

@@ -326,8 +326,12 @@ def grasp_trials(segment, count, effector, q_limit, repeats, dead_band, seed, as
     click.echo(
         f"curvature limit {np.rad2deg(model.q_limit_rad):.1f} deg ({model.sources['q_limit_rad']})"
     )
+
+    def mean(key: str) -> str:  # none placed: no time to average (null in the JSON)
+        value = data[key]
+        return "none placed" if value is None else f"{value:.1f} s"
+
     click.echo(
         f"{data['successes']} of {data['trials']} placed (thesis: 23 of 25); mean "
-        f"approach {data['mean_approach_time_s'] or float('nan'):.1f} s, return "
-        f"{data['mean_return_time_s'] or float('nan'):.1f} s"
+        f"approach {mean('mean_approach_time_s')}, return {mean('mean_return_time_s')}"
     )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import click
 
@@ -84,7 +85,7 @@ def build(out_dir, force, as_json) -> None:
     d = data["dimensions_mm"]
     emit_table(
         [
-            ("wrote", f"{data['files']} files to {out_dir}/"),
+            ("wrote", f"{data['files']} files to {Path(out_dir)}/"),
             ("size", f"{d['length']:.0f} x {d['height']:.0f} x {d['width']:.0f} mm"),
             ("mass", f"{data['mass_kg']:.3f} kg (net buoyancy {data['net_buoyancy_n']:.2g} N)"),
             ("metacentric height", f"{data['metacentric_height_mm']:.1f} mm"),

@@ -143,7 +143,7 @@ def simulate(preset, distance, count, snr, motor, doppler, fixed_point, seed, as
     )
 
 
-@modem.command("range")
+@modem.command("range", short_help="Fig. A-3: percent of bits correct against range.")
 @click.option(
     "--preset",
     type=click.Choice(["tank", "pool", "large-pool", "sea"]),

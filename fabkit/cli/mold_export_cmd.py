@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import click
 
 from fabkit.cli.common import json_option, resolve_design, set_option, spec_option
@@ -58,7 +60,7 @@ def export(morph, spec_path, assignments, process, out_dir, force, as_json) -> N
         return
     click.echo(
         f"wrote {len(manifest['parts'])} parts of the {design.morphology} {process} mold set "
-        f"to {out_dir}/; all {len(manifest['checks'])} checks passed"
+        f"to {Path(out_dir)}/; all {len(manifest['checks'])} checks passed"
     )
     for w in [*manifest["warnings"], *narrow]:  # as `fabkit build` words them
         click.echo(f"  warning [mold-{w['code']}]: {w['message']}")
