@@ -80,8 +80,7 @@ class FabkitGroup(click.Group):
                 click.echo(_usage_json(exc))
             raise  # click prints the usage and the message on stderr, exit code 2
         except FabkitError as exc:
-            if (ctx.obj or {}).get("debug"):
-                raise
+            _traceback_if_debugging(ctx)
             if (ctx.obj or {}).get("json"):
                 click.echo(_error_json(exc))
             click.echo(f"error: {exc}", err=True)
@@ -94,12 +93,20 @@ class FabkitGroup(click.Group):
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
             ctx.exit(SIGPIPE_EXIT)
         except OSError as exc:
-            if (ctx.obj or {}).get("debug"):
-                raise
+            _traceback_if_debugging(ctx)
             if (ctx.obj or {}).get("json") or wants_json:
                 click.echo(_error_json(exc))
             click.echo(f"error: {exc}", err=True)
             ctx.exit(2)
+
+
+def _traceback_if_debugging(ctx: click.Context) -> None:
+    """``--debug``: the traceback on stderr; the error is then reported as without it (the
+    JSON object, the one line, exit code 2), so --debug adds and changes nothing else."""
+    if (ctx.obj or {}).get("debug"):
+        import traceback
+
+        traceback.print_exc(file=sys.stderr)
 
 
 def _usage_json(exc: click.UsageError) -> str:

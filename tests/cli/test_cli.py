@@ -152,10 +152,16 @@ def test_unknown_parameter_did_you_mean(runner):
 
 
 def test_debug_shows_traceback(runner):
-    result = runner.invoke(
-        cli, ["--debug", "actuator", "show", "ribbed", "--set", "channel_count=100"]
-    )
-    assert result.exit_code != 0 and result.exception is not None
+    """--debug adds the traceback on stderr and changes nothing else: the same exit code 2,
+    error line and JSON error object (it re-raised: exit 1, and no JSON)."""
+    args = ["actuator", "show", "ribbed", "--set", "channel_count=100", "--json"]
+    plain = runner.invoke(cli, args)
+    result = runner.invoke(cli, ["--debug", *args])
+    assert result.exit_code == plain.exit_code == 2
+    assert "Traceback (most recent call last)" in result.stderr
+    assert "Traceback" not in plain.stderr
+    assert json.loads(result.stdout) == json.loads(plain.stdout)
+    assert result.stderr.rstrip().endswith(plain.stderr.rstrip())
 
 
 @pytest.mark.parametrize("fmt", ["stl", "3mf"])
