@@ -50,9 +50,20 @@ def _is_number(text: str) -> bool:
 
 def parse_pressure_range(text: str) -> list[float]:
     """``"0:60kPa:13"`` -> 13 pressures in Pa from 0 to 60 kPa; ``"30kPa"`` -> one. A bare
-    start or stop takes the other's unit; bare numbers alone are pascals. Gauge pressures,
-    none below a vacuum; at most :data:`MAX_PRESSURES` of them."""
+    start or stop takes the other's unit; bare numbers alone need one (``30`` would be 30 Pa,
+    as ``analyze channel --p-max`` refuses it too), but for 0. Gauge pressures, none below a
+    vacuum; at most :data:`MAX_PRESSURES` of them."""
     parts = [p.strip() for p in str(text).split(":")]
+    bare = [p for p in parts[:2] if _is_number(p)]
+    # (inf and nan are numbers too; the range checks below name them)
+    if len(bare) == min(len(parts), 2) and any(0 < abs(float(p)) < math.inf for p in bare):
+        example = "0:60kPa:13" if len(parts) == 3 else f"{parts[0]}kPa"
+        raise ValidationError(
+            f"--pressure = {text!r}: give the unit, e.g. '{example}' (a bare number would be "
+            "pascals, easily meant as kPa)",
+            parameter="--pressure",
+            value=text,
+        )
     if len(parts) == 1:
         return [_gauge(parts[0], "--pressure")]
     if len(parts) != 3:

@@ -155,6 +155,11 @@ def test_parse_pressure_range():
             parse_pressure_range(bad)
     with pytest.raises(ValidationError, match=r"--pressure stop = .inf.: expected a finite"):
         parse_pressure_range("0:inf:3")  # the stop is to blame, not a unit 'inf' on the start
+    # bare numbers alone would be pascals (30 gave a 0.03 kPa row): the unit is asked for
+    for bare in ("30", "0:60:13"):
+        with pytest.raises(ValidationError, match=r"give the unit"):
+            parse_pressure_range(bare)
+    assert parse_pressure_range("0") == [0.0] and parse_pressure_range("0:30Pa:2") == [0, 30]
 
 
 def test_cli_json_reports_stiffness_moments_angles_and_forces():
