@@ -176,7 +176,8 @@ class Material:
                 return f
         available = ", ".join(self.fit_models) or "none"
         raise ValidationError(
-            f"material '{self.key}' has no {model!r} hyperelastic fit; available: {available}",
+            f"material '{self.key}' has no {model!r} hyperelastic fit"
+            f"{did_you_mean(wanted, self.fit_models)}; available: {available}",
             parameter=f"{self.key}.hyperelastic",
             value=model,
         )

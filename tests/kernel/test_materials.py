@@ -370,3 +370,10 @@ def _to_toml(doc: dict) -> str:  # type: ignore[type-arg]
         out.append(f"[materials.{key}.sources]")
         out.extend(f"{json.dumps(k)} = {value(v)}" for k, v in mat["sources"].items())
     return "\n".join(out) + "\n"
+
+
+def test_a_misspelt_fit_model_gets_a_suggestion():
+    from fabkit.materials import get_material
+
+    with pytest.raises(ValidationError, match=r"'yoeh' hyperelastic fit \(did you mean 'yeoh'\?\)"):
+        get_material("ecoflex-00-30").fit("yoeh")
