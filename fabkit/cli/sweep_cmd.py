@@ -58,10 +58,12 @@ def sweep(spec_path, out_dir, workers, scheduler, resume, force, plot, as_json) 
     csv_path = export_csv(out_dir, force=True)
     data = summary.to_dict()
     data["csv_path"] = str(csv_path)
+    png = Path(out_dir) / "sweep.png"
     if plot and summary.total - summary.failed > 0:
-        png = Path(out_dir) / "sweep.png"
         write_atomic(png, plot_results(out_dir), force=True)
         data["plot_path"] = str(png)
+    elif force and png.exists():
+        png.unlink()  # the plot of the results --force replaced: it would show the old ones
     if as_json:
         emit_json(data)
         return

@@ -339,3 +339,24 @@ def test_cli_refuses_a_foreign_csv_or_plot_without_force(tmp_path):
     # its own outputs are rewritten on --resume without --force
     again = CliRunner().invoke(cli, [*args, "--resume"])
     assert again.exit_code == 0, again.output
+
+
+def test_cli_force_without_a_plot_removes_the_replaced_results_plot(tmp_path):
+    """--force --no-plot left the old sweep.png beside the new results."""
+    from click.testing import CliRunner
+
+    from fabkit.cli.main import cli
+
+    spec = tmp_path / "t.toml"
+    spec.write_text(
+        '[sweep]\nname = "t"\nbase = "ribbed"\n'
+        "[axes]\nchannel_count = { values = [5, 7] }\n"
+        '[metrics]\nnames = ["chamber_volume_ml"]\n'
+    )
+    out = tmp_path / "o"
+    first = CliRunner().invoke(cli, ["sweep", str(spec), "--out", str(out)])
+    assert first.exit_code == 0, first.output
+    assert (out / "sweep.png").exists()
+    again = CliRunner().invoke(cli, ["sweep", str(spec), "--out", str(out), "--force", "--no-plot"])
+    assert again.exit_code == 0, again.output
+    assert not (out / "sweep.png").exists() and (out / "results.csv").exists()
