@@ -111,6 +111,13 @@ def channel(
         f"{n}; limit pressure {result.limit_pressure_pa / 1e3:.4g} kPa (gauge)"
     )
     emit_table(rows, title=title)
+    if n == 0 and result.stopped != "p_max":
+        # the first increment already jumped past the limit: the table has the rest state only
+        click.echo(
+            f"note: the first pressure step is past the limit at "
+            f"{result.limit_pressure_pa / 1e3:.4g} kPa; lower --p-max or raise --steps to see "
+            "the curve up to it"
+        )
     if result.extrapolated.any():
         click.echo(
             f"note: strains above {result.fit_max_strain:g} are beyond the data of the "

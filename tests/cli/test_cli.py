@@ -444,3 +444,14 @@ def test_actuator_show_json_gives_each_parameters_unit(runner):
     specs = {row["name"]: row for row in data["param_specs"]}
     assert specs["length"]["unit"] == "mm" and specs["length"]["min"] == 5.0
     assert set(specs) == set(data["params"])
+
+
+def test_a_channel_run_past_its_limit_in_one_step_says_so(runner):
+    """A p_max so high that the first increment jumps past the limit point printed the rest
+    state alone under 'instability at step 0'; a note says how to see the curve."""
+    args = ["analyze", "channel", "--material", "ecoflex-00-30", "--diameter", "3mm"]
+    res = runner.invoke(cli, [*args, "--wall", "1mm", "--p-max", "1e9kPa"])
+    assert res.exit_code == 0, res.output
+    assert "note: the first pressure step is past the limit" in res.output
+    ok = runner.invoke(cli, [*args, "--wall", "1mm", "--p-max", "5kPa"])
+    assert "first pressure step" not in ok.output
