@@ -282,8 +282,8 @@ def _summary_markdown(design: Design, s: dict[str, Any]) -> str:
         )
     for side, vol in s["chamber_volume_ml"].items():
         lines.append(
-            f"- {side} chamber: {vol:.3f} ml (Table 3.1 box estimate: "
-            f"{s['table_box_estimate_ml']:.3f} ml)"
+            f"- {side} chamber: {vol:.3f} ml (box estimate from these parameters, as Table 3.1 "
+            f"counts: {s['table_box_estimate_ml']:.3f} ml)"
         )
     lines += ["", "| part | role | material | volume [mm^3] | mass [g] |", "|---|---|---|---|---|"]
     for p in s["parts"]:

@@ -56,7 +56,8 @@ def show(morph, spec_path, assignments, as_json) -> None:
         rows.append(
             (
                 f"chamber {side}",
-                f"{vol:.3f} ml  (Table 3.1 box estimate {summary['table_box_estimate_ml']:.3f} ml)",
+                f"{vol:.3f} ml  (box estimate from these parameters, as Table 3.1 counts: "
+                f"{summary['table_box_estimate_ml']:.3f} ml)",
             )
         )
     rows += [
