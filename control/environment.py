@@ -13,6 +13,7 @@ ENVNORMAL of Algorithm 5.4.
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -51,6 +52,10 @@ class Environment:
         for g in self.goals:
             if g.name == name_or_index:
                 return g
+        # or by the label in its name's brackets ("left" for "goal 2 (left)"), if unique
+        labelled = [g for g in self.goals if _label(g.name) == str(name_or_index).strip().lower()]
+        if len(labelled) == 1:
+            return labelled[0]
         raise ValidationError(
             f"environment {self.name!r} has no goal named {name_or_index!r} (goals: {names})",
             parameter="goal",
@@ -160,3 +165,9 @@ def parse_environment(data: dict, source: str | None = None) -> Environment:
         float(base_angle),
         None if q_limit is None else float(q_limit),
     )
+
+
+def _label(name: str) -> str | None:
+    """The text in a goal name's closing brackets, lower case (``"goal 2 (left)"`` -> ``left``)."""
+    match = re.search(r"\(([^()]*)\)\s*$", name)
+    return match.group(1).strip().lower() if match else None

@@ -128,3 +128,12 @@ def test_hull_of_planned_configuration_is_inside_the_pipe(env):
     plan = plan_whole_arm(arm, HULL, env, 0)
     left, right, _ = arm_hull(plan.final.q, arm.lengths, HULL, arm.base_angle)
     assert env.signed_clearance(np.vstack([left, right])).min() > -0.003
+
+
+def test_a_goal_is_found_by_the_label_in_its_name(env):
+    """``arm plan --goal left`` failed although the help offers goals by name; the label in
+    the name's brackets finds it, the full name still does, and "sharp" is not "sharp left"."""
+    assert env.goal("left").name == "goal 2 (left)" == env.goal("goal 2 (left)").name
+    assert env.goal("Sharp Left").name == "goal 4 (sharp left)"
+    with pytest.raises(ValidationError, match="no goal named 'sharp'"):
+        env.goal("sharp")
