@@ -133,6 +133,7 @@ def run_sweep(
         for suffix in ("", "-wal", "-shm"):
             Path(f"{path}{suffix}").unlink(missing_ok=True)
     fresh = not path.exists()
+    new_dir = not path.parent.exists()
     fingerprint = spec_fingerprint(spec, points)
     start = time.perf_counter()
     try:
@@ -140,6 +141,8 @@ def run_sweep(
     except BaseException:
         if fresh:
             _discard_if_empty(path)  # a sweep that stored nothing leaves nothing to resume
+        if new_dir and path.parent.is_dir() and not any(path.parent.iterdir()):
+            path.parent.rmdir()  # nor an empty --out folder it made
         raise
     return summary
 

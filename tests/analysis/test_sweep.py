@@ -310,6 +310,7 @@ def test_a_sweep_that_stores_nothing_leaves_no_results_file(tmp_path, monkeypatc
     with pytest.raises(OSError, match="unreachable"):
         run_sweep(small_spec(), out)
     assert not (out / "results.sqlite").exists()
+    assert not out.exists()  # nor the empty folder it made
     monkeypatch.undo()
     assert run_sweep(small_spec(), out).evaluated == 4  # no --resume needed
 
