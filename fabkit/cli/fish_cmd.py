@@ -197,7 +197,8 @@ def swim(thrust, frequency, yaw, pitch, duration, plot_path, force, as_json) -> 
             ),
             (
                 "turn radius",
-                _shown(radius, ".2f", "m", "no turn measured")
+                # undefined only with under three tail cycles to fit the circle to
+                _shown(radius, ".2f", "m", short)
                 + _also(rate, ".3f", "rad/s", "yaw rate ")
                 + f"   thesis {THESIS['turn_radius_m']} m at yaw +-3",
             ),
