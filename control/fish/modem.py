@@ -48,6 +48,9 @@ class LinkResult:
     word_error_rate: float
     bit_error_rate: float
     gains: tuple[tuple[float, int], ...]
+    #: bit slots in which no bit was received at all; ``bit_errors`` counts them as wrong (so
+    #: the rate can pass the 0.5 of random bits when whole words are missed)
+    bits_missed: int = 0
 
     def to_dict(self) -> dict[str, object]:
         return {
@@ -66,6 +69,7 @@ class LinkResult:
             "words_rejected_timing": self.words_rejected_timing,
             "bits_sent": self.bits_sent,
             "bit_errors": self.bit_errors,
+            "bits_missed": self.bits_missed,
             "word_error_rate": self.word_error_rate,
             "bit_error_rate": self.bit_error_rate,
             "gains": [{"t": t, "gain": g} for t, g in self.gains],
@@ -90,7 +94,9 @@ def random_words(count: int, rng: np.random.Generator) -> list[int]:
     ]
 
 
-def _bit_errors(words: Sequence[int], result: ReceiverResult, delay_s: float) -> int:
+def _bit_errors(words: Sequence[int], result: ReceiverResult, delay_s: float) -> tuple[int, int]:
+    """``(errors, missed)`` over every bit slot sent: a slot with no bit received is an
+    error, and is also counted as missed."""
     sent_t = np.array(
         [i * WORD_PERIOD_S + j * BIT_PERIOD_S for i in range(len(words)) for j in range(16)]
     )
@@ -105,7 +111,7 @@ def _bit_errors(words: Sequence[int], result: ReceiverResult, delay_s: float) ->
         )
         if abs(sent_t[k] - (ev.t - delay_s)) <= MATCH_WINDOW_S and got[k] < 0:
             got[k] = ev.bit
-    return int(np.count_nonzero(got != sent_b))
+    return int(np.count_nonzero(got != sent_b)), int(np.count_nonzero(got < 0))
 
 
 def simulate_link(
@@ -142,7 +148,7 @@ def simulate_link(
         else:
             undetected += 1
     bits_sent = 16 * len(words)
-    bit_errors = _bit_errors(words, result, DETECTION_DELAY_S)
+    bit_errors, bits_missed = _bit_errors(words, result, DETECTION_DELAY_S)
     return LinkResult(
         channel=channel,
         fixed_point=fixed_point,
@@ -157,6 +163,7 @@ def simulate_link(
         word_error_rate=1.0 - correct / len(words),
         bit_error_rate=bit_errors / bits_sent,
         gains=result.gains,
+        bits_missed=bits_missed,
     )
 
 

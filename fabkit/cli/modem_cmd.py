@@ -135,7 +135,16 @@ def simulate(preset, distance, count, snr, motor, doppler, fixed_point, seed, as
             ("words sent", str(result.words_sent)),
             ("words correct", str(result.words_correct)),
             ("word error rate", f"{result.word_error_rate:.4f}"),
-            ("bit error rate", f"{result.bit_error_rate:.5f}"),
+            (
+                "bit error rate",
+                f"{result.bit_error_rate:.5f}"
+                + (
+                    f" ({result.bits_missed} of {result.bits_sent} bits not received, counted "
+                    "as wrong)"
+                    if result.bits_missed
+                    else ""
+                ),
+            ),
             ("undetected errors", str(result.words_undetected_errors)),
             ("rejected by timing", str(result.words_rejected_timing)),
         ],

@@ -375,3 +375,16 @@ def test_an_snr_out_of_range_is_refused(snr):
     with pytest.raises(ValidationError, match=r"channel.snr_db = .* \(--snr\): must be from -100"):
         ChannelParams(snr_db=snr)
     assert ChannelParams(snr_db=300.0).snr_db == 300.0
+
+
+def test_bits_never_received_are_counted_and_said_so():
+    """At -100 dB no word is heard: the bit error rate is 1.0 (every slot counted wrong, past
+    the 0.5 of random bits) and bits_missed says that all of them were never received."""
+    from fabkit.control.fish.channel import ChannelParams
+    from fabkit.control.fish.modem import random_words, simulate_link
+
+    words = random_words(3, np.random.default_rng(0))
+    deaf = simulate_link(words, ChannelParams(snr_db=-100.0, seed=0))
+    assert deaf.bits_missed == deaf.bit_errors == deaf.bits_sent == 48
+    clear = simulate_link(words, ChannelParams(seed=0))
+    assert clear.bits_missed == 0 <= clear.bit_errors
