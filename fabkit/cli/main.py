@@ -152,10 +152,7 @@ def cli(ctx: click.Context, debug: bool) -> None:
     """fabkit: soft fluidic elastomer robots from parameters to molds, analysis and control."""
     ctx.ensure_object(dict)
     ctx.obj["debug"] = debug
-    if debug:
-        logging.basicConfig(level=logging.DEBUG)
-    else:
-        _log_like_the_cli()
+    _log_like_the_cli(logging.DEBUG if debug else logging.WARNING)
 
 
 #: A library warning repeated in one run (the same message template) is shown this often, then
@@ -164,9 +161,18 @@ LOG_REPEATS = 3
 
 
 class _CliLogFormat(logging.Formatter):
-    """``warning [mocap_frames]: ...``: the CLI's own style, the module as the code."""
+    """``warning [mocap_frames]: ...``: the CLI's own style, the module as the code (under
+    ``--debug`` the whole logger name and the time as well)."""
+
+    def __init__(self, debug: bool = False) -> None:
+        super().__init__()
+        self.debug = debug
 
     def format(self, record: logging.LogRecord) -> str:
+        if self.debug:
+            return f"{self.formatTime(record)} {record.levelname} {record.name}: " + (
+                record.getMessage()
+            )
         code = record.name.rsplit(".", 1)[-1]
         return f"{record.levelname.lower()} [{code}]: {record.getMessage()}"
 
@@ -197,17 +203,20 @@ class _StderrHandler(logging.StreamHandler):
         super().emit(record)
 
 
-def _log_like_the_cli() -> None:
-    """Warnings of the library on stderr in the CLI's style, repeats held back."""
+def _log_like_the_cli(level: int) -> None:
+    """The library's log on stderr from ``level`` up: warnings in the CLI's style with repeats
+    held back, or (``--debug``, DEBUG) everything, each record with its logger and time."""
     root = logging.getLogger()
     for handler in list(root.handlers):
         if getattr(handler, "fabkit_cli", False):
             root.removeHandler(handler)
     handler = _StderrHandler()
-    handler.setFormatter(_CliLogFormat())
-    handler.addFilter(_Repeats())
+    debug = level <= logging.DEBUG
+    handler.setFormatter(_CliLogFormat(debug))
+    if not debug:
+        handler.addFilter(_Repeats())
     root.addHandler(handler)
-    root.setLevel(logging.WARNING)
+    root.setLevel(level)
 
 
 def debug_first(args: list[str]) -> list[str]:
