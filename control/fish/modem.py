@@ -175,10 +175,16 @@ class RangePoint:
     bits_sent: int
     bits_correct: int
     longest_error_free: int
+    #: bit slots in which no bit was received (not correct either: below the 50 % of a coin)
+    bits_missed: int = 0
 
     @property
     def percent_correct(self) -> float:
         return 100.0 * self.bits_correct / self.bits_sent
+
+    @property
+    def percent_missed(self) -> float:
+        return 100.0 * self.bits_missed / self.bits_sent
 
 
 def bit_range_test(
@@ -218,5 +224,6 @@ def bit_range_test(
         for ok in correct:
             run = run + 1 if ok else 0
             longest = max(longest, run)
-        out.append(RangePoint(float(distance), bits, int(correct.sum()), longest))
+        missed = int(np.count_nonzero(got < 0))
+        out.append(RangePoint(float(distance), bits, int(correct.sum()), longest, missed))
     return out

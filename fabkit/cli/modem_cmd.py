@@ -181,6 +181,7 @@ def range_cmd(preset, distances, bits, motor, seed, as_json) -> None:
         {
             "distance_m": p.distance_m,
             "percent_correct": p.percent_correct,
+            "percent_missed": p.percent_missed,
             "longest_error_free": p.longest_error_free,
             "bits": p.bits_sent,
         }
@@ -189,8 +190,9 @@ def range_cmd(preset, distances, bits, motor, seed, as_json) -> None:
     if as_json:
         emit_json({"preset": preset, "points": rows})
         return
-    click.echo(f"{'distance [m]':>13}{'correct [%]':>13}{'longest run':>13}")
+    click.echo(f"{'distance [m]':>13}{'correct [%]':>13}{'missed [%]':>13}{'longest run':>13}")
     for r in rows:
         click.echo(
-            f"{r['distance_m']:>13g}{r['percent_correct']:>13.1f}{r['longest_error_free']:>13d}"
+            f"{r['distance_m']:>13g}{r['percent_correct']:>13.1f}{r['percent_missed']:>13.1f}"
+            f"{r['longest_error_free']:>13d}"
         )

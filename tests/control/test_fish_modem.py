@@ -388,3 +388,14 @@ def test_bits_never_received_are_counted_and_said_so():
     assert deaf.bits_missed == deaf.bit_errors == deaf.bits_sent == 48
     clear = simulate_link(words, ChannelParams(seed=0))
     assert clear.bits_missed == 0 <= clear.bit_errors
+
+
+def test_the_range_test_tells_missed_bits_from_wrong_ones():
+    """Fig. A-3's percent correct counts a bit never received as not correct; percent_missed
+    says how many of those there were (below the 50 % of a coin only through them)."""
+    from fabkit.control.fish.modem import bit_range_test
+
+    near, far = bit_range_test([1.0, 300.0], bits=50)
+    assert near.percent_correct == 100.0 and near.bits_missed == 0
+    assert far.bits_missed > 0
+    assert far.bits_correct + far.bits_missed <= far.bits_sent
