@@ -315,17 +315,23 @@ def test_a_sweep_that_stores_nothing_leaves_no_results_file(tmp_path, monkeypatc
     assert run_sweep(small_spec(), out).evaluated == 4  # no --resume needed
 
 
-def test_cli_refuses_a_foreign_csv_or_plot_without_force(tmp_path):
-    from click.testing import CliRunner
-
-    from fabkit.cli.main import cli
-
+def _two_point_spec(tmp_path):
+    """A two-point ribbed sweep spec file (channel_count 5 and 7, the chamber volume)."""
     spec = tmp_path / "t.toml"
     spec.write_text(
         '[sweep]\nname = "t"\nbase = "ribbed"\n'
         "[axes]\nchannel_count = { values = [5, 7] }\n"
         '[metrics]\nnames = ["chamber_volume_ml"]\n'
     )
+    return spec
+
+
+def test_cli_refuses_a_foreign_csv_or_plot_without_force(tmp_path):
+    from click.testing import CliRunner
+
+    from fabkit.cli.main import cli
+
+    spec = _two_point_spec(tmp_path)
     out = tmp_path / "o"
     out.mkdir()
     (out / "results.csv").write_text("my own data\n")
@@ -348,12 +354,7 @@ def test_cli_force_without_a_plot_removes_the_replaced_results_plot(tmp_path):
 
     from fabkit.cli.main import cli
 
-    spec = tmp_path / "t.toml"
-    spec.write_text(
-        '[sweep]\nname = "t"\nbase = "ribbed"\n'
-        "[axes]\nchannel_count = { values = [5, 7] }\n"
-        '[metrics]\nnames = ["chamber_volume_ml"]\n'
-    )
+    spec = _two_point_spec(tmp_path)
     out = tmp_path / "o"
     first = CliRunner().invoke(cli, ["sweep", str(spec), "--out", str(out)])
     assert first.exit_code == 0, first.output
