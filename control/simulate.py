@@ -99,11 +99,7 @@ def simulate_arm(
     ref = sine_reference(n, omega) if trajectory == "sine" else step_reference(n)
     if controller == "curvature":
         run = run_tracking(sim, CurvatureController(model), ref, duration_s, dt)
-        result = {
-            "l2_rad": run.l2,
-            "final_q": run.q[-1].tolist(),
-            "final_q_ref": run.q_ref[-1].tolist(),
-        }
+        result = {"l2_rad": run.l2, **_peaks(run)}
     elif controller == "pid":
         from .model_control import SimcPid
 
@@ -115,12 +111,7 @@ def simulate_arm(
         pid = SimcPid.from_models(models, tau_c)
         sim.reset()
         run = run_tracking(sim, pid, ref, duration_s, dt)
-        result = {
-            "l2_rad": run.l2,
-            "final_q": run.q[-1].tolist(),
-            "final_q_ref": run.q_ref[-1].tolist(),
-            "simc_tau_c_s": tau_c,
-        }
+        result = {"l2_rad": run.l2, **_peaks(run), "simc_tau_c_s": tau_c}
     else:
         ctrl = CartesianImpedanceController(model, IMPEDANCE_GAIN, IMPEDANCE_GAIN)
         q_goal = ref(duration_s)[0]
@@ -148,4 +139,16 @@ def simulate_arm(
         "dt_s": dt,
         **result,
         "elapsed_s": time.perf_counter() - start,
+    }
+
+
+def _peaks(run) -> dict[str, Any]:
+    """The final and the peak curvatures of a tracking run beside the reference's: a loop that
+    leaves the reference (the generated arm's PID curls its segments past 3 rad against a
+    0.26 rad sine) shows it here, not only in a large L2."""
+    return {
+        "final_q": run.q[-1].tolist(),
+        "final_q_ref": run.q_ref[-1].tolist(),
+        "peak_abs_q_rad": float(np.max(np.abs(run.q))),
+        "peak_abs_q_ref_rad": float(np.max(np.abs(run.q_ref))),
     }

@@ -55,6 +55,13 @@ def arm(plant, controller, trajectory, omega, duration, dt, as_json) -> None:
     rows = [("plant", plant), ("controller", controller), ("trajectory", trajectory)]
     if "l2_rad" in result:
         rows.append(("L2 error (7.7)", f"{result['l2_rad']:.4f} rad"))
+        rows.append(
+            (
+                "peak curvature",
+                f"{result['peak_abs_q_rad']:.3f} rad (reference {result['peak_abs_q_ref_rad']:.3f}"
+                " rad)",
+            )
+        )
     else:
         rows.append(("final tip error", f"{result['final_error_m'] * 1000:.2f} mm"))
     rows.append(("wall time", f"{result['elapsed_s']:.2f} s"))

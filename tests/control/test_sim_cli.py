@@ -33,6 +33,9 @@ def test_sim_arm_tracks_a_slow_sine(plant, controller):
     data = json.loads(result.output)
     # the reference's own L2 norm is ~0.45 rad: every controller does much better than nothing
     assert 0.0 < data["l2_rad"] < 0.25
+    # and stays near it: the peak curvature within twice the reference's (pi/12)
+    assert data["peak_abs_q_ref_rad"] == pytest.approx(np.pi / 12, rel=0.01)  # sampled
+    assert data["peak_abs_q_rad"] < 2 * data["peak_abs_q_ref_rad"]
 
 
 def test_impedance_reaches_the_tip_target():
