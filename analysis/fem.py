@@ -554,12 +554,7 @@ def step_response(
     _check_beam(beam)
     if not np.any(beam.mass_per_length_kg_m > 0) and settings.payload_kg == 0:
         raise ValidationError("a step response needs mass", parameter="mass_per_length_kg_m")
-    if not (math.isfinite(duration_s) and duration_s > 0):
-        raise ValidationError(
-            f"duration_s = {duration_s}: must be finite and > 0",
-            parameter="duration_s",
-            value=duration_s,
-        )
+    duration_s = finite_number("duration_s", duration_s, above=0.0, unit="s")
     steps = whole_number("steps", steps, 1)
     if np.ndim(moment_Nm) != 0 or not math.isfinite(float(moment_Nm)):
         raise ValidationError(
