@@ -8,10 +8,13 @@ import click
 
 from fabkit.cli.common import json_option, set_option
 from fabkit.cli.output import emit_json
+from fabkit.errors import SpecError, ValidationError
 
 
 @click.command()
-@click.argument("spec_path", required=False, type=click.Path(dir_okay=False))
+@click.argument(
+    "spec_path", metavar="[SPEC|MORPH]", required=False, type=click.Path(dir_okay=False)
+)
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False))
 @set_option
 @click.option(
@@ -25,16 +28,16 @@ from fabkit.cli.output import emit_json
 )
 @json_option
 def build(spec_path, out_dir, assignments, fmt, force, as_json) -> None:
-    """Build the fabrication package of SPEC (default: the thesis' pleated gripper by lost wax):
-    actuator/, molds/ (verified) and BUILD.md with previews when the design is cast (a printed
-    part such as the hand has neither), summaries.
+    """Build the fabrication package of SPEC, a design spec TOML, or of a morphology's
+    defaults (MORPH, e.g. ribbed; a file of that name wins), by default the thesis' pleated
+    gripper by lost wax: actuator/, molds/ (verified) and BUILD.md with previews when the design
+    is cast (a printed part such as the hand has neither), summaries.
 
     Mold features take --set mold.KEY=VALUE (e.g. mold.wall=4mm)."""
-    from fabkit import spec
     from fabkit.build import STAGES, build_design
     from fabkit.cli.output import progress_bar
 
-    design = spec.load(spec_path) if spec_path else spec.default_design()
+    design = _design(spec_path)
     # mold.KEY=VALUE sets go to the design's [mold] table, so design.toml records them
     design = design.with_overrides(assignments, mold=True)
     with progress_bar(disable=as_json) as bar:
@@ -66,3 +69,26 @@ def build(spec_path, out_dir, assignments, fmt, force, as_json) -> None:
         click.echo(f"  steps in {Path(out_dir) / 'BUILD.md'}")
     for w in result.warnings:
         click.echo(f"  warning [{w.code}]: {w.message}")
+
+
+def _design(spec_path: str | None):
+    """The design to build: the default, a spec file, or a morphology's defaults when no file
+    of that name exists and the name has neither a suffix nor a folder (so a mistyped
+    ``my_design.toml`` still reports the missing file)."""
+    from fabkit import spec
+    from fabkit.actuators import REGISTRY, get_morphology
+
+    if not spec_path:
+        return spec.default_design()
+    path = Path(spec_path)
+    if path.exists() or path.suffix or len(path.parts) > 1:
+        return spec.load(path)
+    if spec_path in REGISTRY:
+        return spec.design_for(spec_path)
+    try:
+        get_morphology(spec_path)
+    except ValidationError as exc:
+        raise SpecError(
+            f"no such spec file, and {exc}", path=spec_path, parameter="SPEC", value=spec_path
+        ) from None
+    raise AssertionError("unreachable: get_morphology accepted a name REGISTRY lacks")

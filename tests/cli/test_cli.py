@@ -318,6 +318,27 @@ def test_build_from_spec_file(runner, tmp_path):
     assert not any("ribbed" in name for name in on_disk)
 
 
+def test_build_takes_a_morphology_name_for_its_defaults(runner, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    result = runner.invoke(cli, ["build", "cylindrical", "--out", "o", "--json"])
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.output)
+    assert data["summary"]["morphology"] == "cylindrical"
+    assert 'morphology = "cylindrical"' in (tmp_path / "o" / "design.toml").read_text()
+    # a misspelt name: no such file and no such morphology, with a suggestion; nothing written
+    result = runner.invoke(cli, ["build", "cylindricl", "--out", "p"])
+    assert result.exit_code == 2
+    assert "no such spec file" in result.output and "did you mean 'cylindrical'" in result.output
+    assert not (tmp_path / "p").exists()
+    # a file of that name wins over the morphology (here: not a valid spec)
+    (tmp_path / "ribbed").write_text("not toml [")
+    result = runner.invoke(cli, ["build", "ribbed", "--out", "q"])
+    assert result.exit_code == 2 and "not valid TOML" in result.output
+    # a path-like name is a spec file, missing or not
+    result = runner.invoke(cli, ["build", "ribbed.toml", "--out", "q"])
+    assert result.exit_code == 2 and "cannot read spec" in result.output
+
+
 def test_build_bad_spec_names_file_and_line(runner, tmp_path):
     spec = tmp_path / "bad.toml"
     spec.write_text('[design]\nmorphology = "ribbed"\n[params]\nchannel_count = 100\n')
