@@ -5,9 +5,13 @@ that continues past the body as the caudal fin. Each half holds a lateral cavity
 hollow sections between ribs, joined by a centre channel with a front inlet for a pump outlet
 (3.6.1.1) and a removable priming plug at the caudal end (4.5: "removable plugs at the caudal
 fin ... inserted to seal the chambers"). A head constraint near the front face is where the
-tail mounts to the pump and hull (3.3.3.2 step C). Both constraint layers are laser-cut from
-0.5 mm acetal sheet (3.6.1.2). The body rubber is Dragon Skin 10 (3.3.3.2, footnote 23) mixed
-with glass microbubbles 40:1 by mass for 0.94 g/cm^3 (3.6.1.2): see :func:`mixed_density`.
+tail mounts to the pump and hull (3.3.3.2 step C); two tabs at its top and bottom edges run
+out through the skin, so that the mold halves hold it while the body is poured over it in one
+go ("combined with the surrounding tail mold halves using spacers, positioning pins and
+screws": our tabs are those positioning features; the acetal would sink in the rubber). Both
+constraint layers are laser-cut from 0.5 mm acetal sheet (3.6.1.2). The body rubber is Dragon
+Skin 10 (3.3.3.2, footnote 23) mixed with glass microbubbles 40:1 by mass for 0.94 g/cm^3
+(3.6.1.2): see :func:`mixed_density`.
 
 Axes: x from the head (x = 0) to the peduncle (x = ``body_length``) and on to the fin's
 trailing edge; y lateral (the bending direction); z vertical. The constraint layer is the plane
@@ -55,6 +59,10 @@ PLUG_WAX_WALL_MM = 0.5
 #: Length of the fluid-filled seat in front of each priming plug (plug diameter), so the centre
 #: channel ends inside the seat rather than on the plug's face.
 PLUG_SEAT_MM = 1.0
+
+#: How far the head constraint's tabs start inside its outline (mm), so that each tab and the
+#: sheet overlap as one solid instead of meeting face to face.
+TAB_OVERLAP_MM = 1.0
 
 #: How far the centre channel runs into the plug seat (must stay under PLUG_SEAT_MM).
 CHANNEL_INTO_SEAT_MM = 0.5
@@ -126,6 +134,17 @@ class FishTailParams(Params):
     head_thickness: float = param(0.5, "mm", lo=0.05, hi=20.0, doc="head constraint sheet (x)")
     head_inset: float = param(3.0, "mm", lo=0.5, hi=100.0, doc="head face to head constraint")
     head_margin: float = param(3.0, "mm", lo=0.5, hi=100.0, doc="head constraint outline inset")
+    head_tab_width: float = param(
+        8.0,
+        "mm",
+        lo=0.5,
+        hi=500.0,
+        doc="tabs at the head constraint's top and bottom edges (z), through the skin into the "
+        "mold halves, which hold it in the pour (3.3.3.2 step C)",
+    )
+    head_tab_reach: float = param(
+        2.0, "mm", lo=0.2, hi=100.0, doc="how far the head constraint's tabs stand out of the skin"
+    )
     head_hole_diameter: float = param(
         6.0, "mm", lo=0.5, hi=100.0, doc="inlet holes in the head constraint (rubber-lined)"
     )
@@ -305,6 +324,19 @@ class FishTailParams(Params):
             )
         if self.head_inset < w:
             yield self.fail("head_inset", f"must be at least min_wall = {w:g} mm")
+        if self.head_margin < MIN_POUR_OPENING_MM:
+            yield self.fail(
+                "head_margin",
+                f"must be at least {MIN_POUR_OPENING_MM:g} mm: the body is poured from the head "
+                "end with the head constraint in place, and the rubber runs down past its edge",
+            )
+        straight = hw_h - self.head_margin - max(self.corner_radius - self.head_margin, 0.0)
+        if self.head_tab_width / 2 > straight + 1e-9:
+            yield self.fail(
+                "head_tab_width",
+                f"must be at most {2 * straight:.2f} mm, the straight part of the head "
+                "constraint's top and bottom edges",
+            )
 
 
 def _section(p: FishTailParams, x: float, segments: int) -> np.ndarray:
@@ -382,7 +414,17 @@ def build(params: FishTailParams | None = None, *, segments: int = DEFAULT_SEGME
         )
         for s in (1.0, -1.0)
     ]
-    head = Solid.extrude(outline, p.head_thickness, axis="x", offset=p.head_inset).cut_all(holes)
+    # a tab at the top and bottom edge, centred on the centre layer's plane, out through the
+    # skin by head_tab_reach: the mold halves close on them (molds.lost_wax)
+    x0, x1, y_tab = p.head_inset, p.head_inset + p.head_thickness, p.head_tab_width / 2
+    z_in, z_out = hh_h - p.head_margin - TAB_OVERLAP_MM, hh_h + p.head_tab_reach
+    tabs = [
+        Solid.box_between((x0, -y_tab, z_in), (x1, y_tab, z_out)),
+        Solid.box_between((x0, -y_tab, -z_out), (x1, y_tab, -z_in)),
+    ]
+    head = Solid.union_all(
+        [Solid.extrude(outline, p.head_thickness, axis="x", offset=p.head_inset), *tabs]
+    ).cut_all(holes)
 
     chambers, plugs, cutters = [], [], []
     for side, sign in (("agonist", 1.0), ("antagonist", -1.0)):

@@ -323,6 +323,16 @@ class Solid:
     def triangle_count(self) -> int:
         return int(self.manifold.num_tri())
 
+    def sheet_outline(self) -> list[np.ndarray]:
+        """The outline (mm) of a sheet as a laser cutter wants it: the projection along the
+        thinnest axis of its bounds, turned (not mirrored) to lie in xy, its lower-left corner
+        at the origin. One ``(n, 2)`` loop per boundary, holes included."""
+        axis = np.eye(3)[int(np.argmin(self.extents))]
+        flat = self.transform(turn_to_z(axis))
+        loops = [np.asarray(loop, float) for loop in flat.manifold.project().to_polygons()]
+        corner = np.min([loop.min(axis=0) for loop in loops], axis=0)
+        return [loop - corner for loop in loops]
+
     def components(self) -> list[Solid]:
         """The connected pieces of this solid, as the kernel splits it (manifold3d 4 keeps a
         void with the piece around it; 3 returned the void as a piece of negative volume)."""

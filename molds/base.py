@@ -21,6 +21,25 @@ from fabkit.solid import Solid
 #: Roles a mold-set part may have.
 MOLD_ROLES = ("mold", "core", "core-mold", "insert", "film", "support")
 
+#: A part is a sheet when its thickness is at most this fraction of its next extent.
+SHEET_THICKNESS_RATIO = 0.05
+
+
+def cut_from_sheet(role: str, material: str, solid: Solid) -> bool:
+    """Whether a part is laser-cut from sheet, so its outline is exported as DXF/SVG: a film,
+    or a thin plastic insert (the fish tail's acetal head constraint; 3.6.1.2: "Both
+    constraint layers are laser-cut")."""
+    from fabkit.materials import all_materials
+
+    if role == "film":
+        return True
+    plastics = {m.key for m in all_materials() if m.kind == "plastic"}
+    if role not in ("insert", "constraint-layer") or material not in plastics:
+        return False  # a bought component (the finger's sensors) names no database material
+    ext = np.sort(solid.extents)
+    return bool(ext[0] <= SHEET_THICKNESS_RATIO * ext[1])
+
+
 #: The stage of the assembly in which the actuator itself is poured.
 CAST_STAGE = "cast"
 #: The material of every printed part (molds, trays, core models, supports): PLA; the thesis
@@ -154,7 +173,7 @@ class Pour:
     """One pour, in order: a material filling ``solid`` (assembled frame of ``stage``, +z up).
     ``removed`` names the stage's parts not in place during it: taken out before it (the core
     model and the lid before the wax goes into the rubber core mold) or laid in only after it
-    has cured (the fish tail's head constraint, laid on the pour that stops under it); every
+    has cured (a sheet nothing holds, laid on the pour that stops under it); every
     other part of the stage is in place.
     ``upside_down``: the stage is turned over (180 deg about x) for this pour, so up is -z of
     its frame (the rubber core mold is poured onto the plate that lies on top as the wax goes

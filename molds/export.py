@@ -32,7 +32,7 @@ from fabkit.meshio import (
 from fabkit.solid import Solid
 
 from . import REGISTRY, get_process
-from .base import CAST_STAGE, MoldPart, MoldSet, OpenFace, Pour
+from .base import CAST_STAGE, MoldPart, MoldSet, OpenFace, Pour, cut_from_sheet
 from .buildsheet import G_PER_KG_M3_MM3, pour_density_kg_m3
 from .features import MoldFeatures
 from .verify import VerificationReport, verify
@@ -98,9 +98,9 @@ def package_files(ms: MoldSet) -> tuple[dict[str, bytes], dict[str, Any]]:
                 "notes": p.notes,
             }
         )
-        if p.role == "film":
-            # the film is cut from sheet: its outline (print frame, flat on the bed) as DXF/SVG
-            polygons = [np.asarray(loop) for loop in p.solid.manifold.project().to_polygons()]
+        if cut_from_sheet(p.role, p.material, p.solid):
+            # cut from sheet: its outline, flat, as DXF/SVG for the laser cutter
+            polygons = p.solid.sheet_outline()
             for ext, writer in (("dxf", dxf_bytes), ("svg", svg_bytes)):
                 outline = f"film/{p.name}.{ext}"
                 files[outline] = writer(polygons)

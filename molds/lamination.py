@@ -340,10 +340,9 @@ def piece_placements(actuator: Actuator, features: MoldFeatures) -> dict[str, np
 
 
 def film_outline(ms: MoldSet) -> list[np.ndarray]:
-    """Outline polygons (mm, laser-cutter frame starting at the origin) of the film part:
-    the projection of its print-frame solid on the sheet."""
-    film = next(p for p in ms.parts if p.role == "film")
-    return [np.asarray(poly, float) for poly in film.solid.manifold.project().to_polygons()]
+    """Outline polygons (mm, laser-cutter frame starting at the origin) of the film part
+    (:meth:`~fabkit.solid.Solid.sheet_outline`)."""
+    return next(p for p in ms.parts if p.role == "film").solid.sheet_outline()
 
 
 def film_files(ms: MoldSet) -> dict[str, bytes]:

@@ -325,6 +325,7 @@ def make(
             for q in sorted(parts, key=lambda q: q.withdraw_order)
             if q.stage == CAST_STAGE and q.role == "mold" and q.withdraw_order > 0
         ),
+        sheet=layout.sheet,
     )
     return MoldSet(
         design=actuator.morphology,
@@ -525,11 +526,11 @@ HELD_TOL_MM = 0.05
 
 
 def _floating_parts(embedded, sheet: str | None, cast: Solid, held: list[Solid], rubber: str):
-    """The embedded parts that nothing holds during the pour (the fish tail's acetal head
-    constraint, its inlet holes wider than the rods): inside the cast's bounds, touching no
-    rod, wax core or other embedded part. Returns those denser than the ``rubber`` poured
-    around them (they sink: the pour is split under them, :func:`_split_under`) and notes
-    naming the lighter ones, which would float up instead."""
+    """The embedded parts that nothing holds during the pour (a sheet whose holes are wider
+    than the rods, as the fish tail's head constraint was before its tabs): inside the cast's
+    bounds, touching no rod, wax core or other embedded part. Returns those denser than the
+    ``rubber`` poured around them (they sink: the pour is split under them,
+    :func:`_split_under`) and notes naming the lighter ones, which would float up instead."""
     from fabkit.materials import get_material
 
     c_lo, c_hi = cast.bounds

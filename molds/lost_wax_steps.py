@@ -14,7 +14,7 @@ from fabkit.materials import get_material
 from fabkit.solid import Solid
 from fabkit.units import mm3_to_ml
 
-from .base import PRINT_MATERIAL, MoldPart, Pour, Step
+from .base import PRINT_MATERIAL, MoldPart, Pour, Step, cut_from_sheet
 from .features import MoldFeatures
 from .openings import OPENING_PROBE_MM
 
@@ -234,6 +234,36 @@ def _closing_pour(layers, inserts) -> list[int]:
     return out
 
 
+def _cutting_steps(placed) -> list[tuple[str, str]]:
+    """One step per sheet the embedded parts are laser-cut from (material and thickness)."""
+    sheets: dict[tuple[str, float], list[str]] = {}
+    for p, s in placed:
+        if cut_from_sheet(p.role, p.material, s):
+            sheets.setdefault((p.material, round(float(s.extents.min()), 3)), []).append(p.name)
+    return [
+        (
+            f"Laser-cut the {' and the '.join(names)} from {t:g} mm "
+            f"{get_material(material).name} (outline{'s' if len(names) > 1 else ''} as DXF and "
+            "SVG in the mold set's film/ folder).",
+            "3.3 step 5",
+        )
+        for (material, t), names in sheets.items()
+    ]
+
+
+def _threaded(solid: Solid, rods) -> bool:
+    """Whether the rods run through holes of ``solid`` (its hull meets a rod)."""
+    return any((Solid.hull_of([solid]) & r[0]).volume > 0 for r in rods)
+
+
+def _leaves(solid: Solid, layers) -> bool:
+    """Whether ``solid`` reaches out of the cast's bounds sideways (into the mold halves)."""
+    lo = np.min([s.bounds[0] for layer in layers for _, s in layer], axis=0)
+    hi = np.max([s.bounds[1] for layer in layers for _, s in layer], axis=0)
+    b_lo, b_hi = solid.bounds
+    return bool(np.any(b_lo[:2] < lo[:2] - 1e-6) or np.any(b_hi[:2] > hi[:2] + 1e-6))
+
+
 def _placing_pour(layers, parts) -> list[int]:
     """For each embedded part, the pour before which it is placed: 0 (with the cores) when it
     reaches under the first pour's top, else the first later pour that reaches it."""
@@ -283,6 +313,7 @@ def _steps(
     premade=(),
     finishing=None,
     opening=(),
+    sheet=None,
 ) -> list[Step]:
     """Process 3.3 steps 1-13 with this design's materials and quantities (``wax`` as poured).
     ``shaved``: a core has a pour flat to shave off first; ``wells`` counts the pockets
@@ -292,7 +323,8 @@ def _steps(
     parts made beforehand in the tray (molds.trays); ``finishing`` maps a later layer's index
     to the part it finishes and the parts laid on the layer under it (a pour split under a
     sheet nothing holds: lost_wax._split_under); ``opening`` names the mold's parts in the
-    order they come off the cast (their withdraw order)."""
+    order they come off the cast (their withdraw order); ``sheet`` the part clamped on the
+    split plane, if any."""
     finishing = finishing or {}
     bw = get_material(WAX)
     cm = get_material(CORE_MOLD_MATERIAL)
@@ -311,6 +343,15 @@ def _steps(
     body_ml = mm3_to_ml(sum(s.volume for _, s in body))
     placing = _placing_pour(layers, placed)
     with_cores = [p.name for (p, _), k in zip(placed, placing, strict=True) if k == 0]
+    # a sheet across the rods, held by tabs out of the cast in the halves' slots (the fish
+    # tail's head constraint, 3.3.3.2 step C), goes in over the rods' ends once the cores lie
+    # in the half; a part the halves clamp on the split (the centre constraint) is not one
+    tabbed = [
+        p.name
+        for (p, s), k in zip(placed, placing, strict=True)
+        if k == 0 and p.name != sheet and _threaded(s, rods) and _leaves(s, layers)
+    ]
+    with_cores = [n for n in with_cores if n not in tabbed]
     steps = [
         *_premade_steps(premade),
         (
@@ -368,6 +409,7 @@ def _steps(
             + "; when cool, lift off the top half and the wax core(s) (Fig. 3-11 B).",
             "3.3 step 4",
         ),
+        *_cutting_steps(placed),
         (
             (
                 "Shave the pour flat (under 0.2 mm) off the crown of the wax core(s). "
@@ -379,11 +421,14 @@ def _steps(
             + "Spray mold release on the mold halves' cavity faces. "
             + "Lay the wax core(s) with their rods"
             + (f" and the {', '.join(with_cores)}" if with_cores else "")
+            + (" into one mold half" if pieces else " into the core seats of one mold half")
             + (
-                " into one mold half and fit the " + ", ".join(n for n, _, _, _ in pieces) + ";"
-                if pieces
-                else " into the core seats of one mold half,"
+                f", thread the {', '.join(tabbed)} over the rods' ends by its holes, its tabs "
+                "in the half's slots,"
+                if tabbed
+                else ""
             )
+            + (" and fit the " + ", ".join(n for n, _, _, _ in pieces) + ";" if pieces else ",")
             + f" close the other half (split {split_words}) on the alignment keys and "
             "clamp the ears with screws (Fig. 3-11 C, 3-12 C).",
             "3.3 step 5",
@@ -395,6 +440,10 @@ def _steps(
                 f", up to the underside of the {' and '.join(finishing[1][1])} (a sheet that "
                 "nothing holds sinks in the liquid rubber),"
                 if 1 in finishing
+                else f", slowly beside one edge of the {' and '.join(tabbed)}: the rubber runs "
+                "down past it and rises under it from that side while the air leaves by the "
+                "other,"
+                if tabbed
                 else ""
             )
             + " and let it cure (Fig. 3-11 D).",
@@ -437,11 +486,7 @@ def _steps(
         laid = [p.name for p, _ in laid_here if not (glued and p.role == "film")]
         # a part whose holes the rods run through is threaded over them, from above: whatever
         # holds the rods' upper ends (the fish tail's rod bridge) comes off for it
-        threaded = [
-            p.name
-            for p, s in laid_here
-            if p.name in laid and any((Solid.hull_of([s]) & r[0]).volume > 0 for r in rods)
-        ]
+        threaded = [p.name for p, s in laid_here if p.name in laid and _threaded(s, rods)]
         holders = [n for n, *_ in pieces if "bridge" in n]
         if k == sensor_pour:
             steps += melt_out

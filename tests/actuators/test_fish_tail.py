@@ -204,3 +204,24 @@ def test_antagonist_side_is_the_agonist_mirrored(tail):
     b = np.asarray(antagonist.manifold.to_mesh64().vert_properties)[:, :3]
     # built in place, yet bit for bit the agonist's mirror image in y = 0
     assert sorted(map(tuple, a * (1.0, -1.0, 1.0))) == sorted(map(tuple, b))
+
+
+def test_the_head_constraints_tabs_stand_out_of_the_skin_on_its_straight_edges():
+    """The tabs that hold the head constraint in the mold (3.3.3.2 step C) leave the skin by
+    head_tab_reach, at the top and bottom, and are refused where the edge is no longer straight
+    (they would leave through the rounded corner)."""
+    p = fish_tail.FishTailParams()
+    act = fish_tail.build(p)
+    head = act.part("head-constraint").solid
+    hh = p.half_extents(p.head_inset)[1]
+    assert head.bounds[1][2] == pytest.approx(hh + p.head_tab_reach)
+    assert head.bounds[0][2] == pytest.approx(-hh - p.head_tab_reach)
+    # out of the body, the tabs are head_tab_width wide and the sheet's thickness
+    out = head - Solid.box_between((-1, -100, -hh), (10, 100, hh))
+    assert out.volume == pytest.approx(2 * p.head_tab_width * p.head_thickness * p.head_tab_reach)
+    hw = p.half_extents(p.head_inset)[0]
+    straight = 2 * (hw - p.head_margin - (p.corner_radius - p.head_margin))
+    fish_tail.FishTailParams(head_tab_width=straight)
+    with pytest.raises(ValidationError, match="straight part") as info:
+        fish_tail.FishTailParams(head_tab_width=straight + 0.1)
+    assert info.value.parameter == "fish_tail.head_tab_width"

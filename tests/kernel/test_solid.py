@@ -372,3 +372,35 @@ def test_prism_along_an_oblique_direction_sweeps_the_section_normal_to_it():
     assert span.min() == pytest.approx(-4.0, abs=1e-9) and span.max() == pytest.approx(
         6.0, abs=1e-9
     )
+
+
+@given(
+    axis=st.sampled_from(["x", "y", "z"]),
+    w=st.floats(5.0, 80.0),
+    h=st.floats(5.0, 80.0),
+    t=st.floats(0.1, 1.0),
+    turn=st.floats(-180.0, 180.0),
+)
+@settings(max_examples=25, deadline=None)
+def test_sheet_outline_lies_flat_whatever_way_the_sheet_stands(axis, w, h, t, turn):
+    """The laser-cut outline of a sheet with a hole, standing along any axis and turned about
+    it: its area is the sheet's face (volume / thickness), the hole a loop of its own, the
+    outline at the origin. An edge-on projection (the fish tail's centre constraint was a
+    160 x 0.5 mm strip) fails all three."""
+    k = "xyz".index(axis)
+    plate = Solid.extrude(Solid.rounded_rect_profile(w, h, 1.0, 32), t, axis=axis)
+    base = np.zeros(3)
+    base[k] = -1.0
+    hole = Solid.cylinder(0.2 * min(w, h), t + 2.0, axis=axis, base=tuple(base), segments=32)
+    degrees = np.zeros(3)
+    degrees[k] = turn
+    sheet = (plate - hole).rotate(degrees).translate((3.0, -7.0, 11.0))
+    loops = sheet.sheet_outline()
+    signed = [
+        0.5 * float(np.sum(x * np.roll(y, -1) - y * np.roll(x, -1)))
+        for x, y in (q.T for q in loops)
+    ]
+    assert len(loops) == 2 and sorted(np.sign(signed)) == [-1.0, 1.0]
+    assert sum(signed) == pytest.approx(sheet.volume / t, rel=1e-6)
+    corner = np.min([q.min(axis=0) for q in loops], axis=0)
+    assert corner == pytest.approx([0.0, 0.0], abs=1e-9)

@@ -151,10 +151,8 @@ def test_fish_tail_pour_lists_the_bubbles(tail_ms):
     assert body.density_kg_m3 == pytest.approx(tail_ms.actuator.params.body_density_kg_m3)
     _check_mix(body, OVERFILL)
     assert body.filler.rubber_g / body.filler.filler_g == pytest.approx(40.0)
-    # the body is poured in two, under and over the head constraint: both of the bubble mix
-    over = next(p for p in sheet.pours if p.name == "tail-body-over-head-constraint")
-    assert over.filler is not None and over.density_kg_m3 == body.density_kg_m3
-    assert all(p.filler is None for p in sheet.pours if not p.name.startswith("tail-body"))
+    # the body is one pour with the head constraint in place; nothing else has bubbles
+    assert all(p.filler is None for p in sheet.pours if p.name != "tail-body")
     text = build_markdown(sheet)
     assert f"{body.filler.filler_g:.1f} g 3M Glass Bubbles" in text
     # a target density instead of the design's ratio

@@ -112,19 +112,20 @@ def test_fish_tail_pours_in_order_with_the_bubble_mix(sets):
     ms = sets["fish_tail"]
     p = ms.actuator.params
     pours = sorted(ms.pours, key=lambda q: q.order)
-    # the core mold's two halves first; the body in two, under and over the head constraint
-    assert [q.order for q in pours] == [1, 2, 3, 4, 5]
+    # the core mold's two halves, the wax, then the body in one pour with every constraint in
+    # place (3.3.3.2 steps C-D)
+    assert [q.order for q in pours] == [1, 2, 3, 4]
     assert [q.material for q in pours] == [
         "mold-star-30",
         "mold-star-30",
         "beeswax",
         p.body_material,
-        p.body_material,
     ]
-    for body in pours[3:]:
-        assert p.filler_material in body.notes and f"{p.bubble_mass_ratio:g}:1" in body.notes
+    body = pours[3]
+    assert p.filler_material in body.notes and f"{p.bubble_mass_ratio:g}:1" in body.notes
     tail = ms.actuator.part("tail-body").solid
-    assert pours[3].volume_mm3 + pours[4].volume_mm3 == pytest.approx(tail.volume, rel=1e-6)
+    assert body.volume_mm3 == pytest.approx(tail.volume, rel=1e-9)
+    assert body.removed == ()
 
 
 def test_finger_pours_and_inserts(sets):
@@ -728,7 +729,7 @@ def test_the_printed_core_model_is_one_closed_body_per_core(name, kw):
 @pytest.mark.parametrize(
     ("name", "with_cores", "on_a_layer"),
     [
-        ("fish_tail", ["centre-constraint"], ["head-constraint"]),
+        ("fish_tail", ["centre-constraint", "head-constraint"], []),
         ("finger", [], ["constraint-film"]),
         ("cylindrical", ["inlet-agonist", "inlet-antagonist", "inner-layer"], []),
         ("pleated", [], []),
@@ -755,6 +756,12 @@ def test_the_steps_say_where_each_embedded_part_goes(name, with_cores, on_a_laye
             "base, and lay it, sensors up, on the cured layer"
             in laid
         )
+    if name == "fish_tail":  # over the rods' ends once the cores lie in the half
+        assert (
+            "with their rods and the centre-constraint into one mold half, thread the "
+            "head-constraint over the rods' ends by its holes, its tabs in the half's slots, and "
+            "fit the rod-bridge" in close
+        )
     if name == "finger":  # the sensors' leads leave the cast at the base, not inside it
         assert "hold the leads up out of the mold there" in laid
         assert part not in close
@@ -762,46 +769,62 @@ def test_the_steps_say_where_each_embedded_part_goes(name, with_cores, on_a_laye
         assert "Lay the wax core(s) with their rods into" in close
 
 
-def test_a_sheet_nothing_holds_is_laid_on_the_cured_first_pour(sets):
-    """The fish tail's acetal head constraint (1.41 g/cm^3, in a 0.94 g/cm^3 bubble mix) lies
-    3 mm under the head face, its inlet holes wider than the rods: it touches no rod, core or
-    mold and would sink. The body pour stops at its underside; it is laid on the cured layer
-    and a second pour of the same mix closes over it."""
+def test_the_head_constraint_is_held_by_its_tabs_in_one_pour(sets):
+    """Thesis 3.3.3.2 step C: the head constraint is combined with the mold halves and poured
+    over in one go (D). Its acetal (1.41 g/cm^3) would sink in the 0.93 g/cm^3 bubble mix, so
+    its two tabs run out through the skin into slots of both halves, which close on them; the
+    pour runs down past its edge. Before, it was laid on a cured first pour (two pours)."""
     from fabkit.molds.lost_wax import _floating_parts
 
     ms = sets["fish_tail"]
-    act = ms.actuator
+    act, p = ms.actuator, ms.actuator.params
     head = ms.part("head-constraint").assembled
-    pours = {p.name: p for p in ms.pours}
-    lower, upper = pours["tail-body"], pours["tail-body-over-head-constraint"]
-    assert lower.order + 1 == upper.order and lower.material == upper.material
-    assert lower.solid.bounds[1][2] == pytest.approx(head.bounds[0][2], abs=1e-6)
-    assert upper.solid.bounds[0][2] == pytest.approx(head.bounds[0][2], abs=1e-6)
-    body = act.part("tail-body").solid.volume
-    assert lower.volume_mm3 + upper.volume_mm3 == pytest.approx(body, rel=1e-6)
-    assert "glass-bubbles" in upper.notes  # the same mix
-    # the constraint is laid after the lower pour: not in place while it goes in
-    assert "head-constraint" in lower.removed and "head-constraint" not in upper.removed
-    text = [s.text for s in ms.steps]
-    assert any("up to the underside of the head-constraint" in t for t in text)
-    assert any("pull out the 2 support rods" in t for t in text)  # one per side
-    # its inlet holes are threaded over the rods, which the rod bridge holds from above
-    assert any(
-        t.startswith(
-            "Lift off the rod-bridge, thread the head-constraint over the rods by its holes, "
-            "lay it on the cured layer and refit the rod-bridge."
-        )
-        for t in text
-    )
-    # what nothing holds: the head constraint, not the clamped centre constraint
+    cast = ms.cast
+    # the tabs stand head_tab_reach out of the skin where they leave it, and out of the cast
+    # (the pour frame's x is the tail's z)
+    reach = p.half_extents(p.head_inset)[1] + p.head_tab_reach
+    assert head.bounds[0][0] == pytest.approx(-reach) and head.bounds[1][0] == pytest.approx(reach)
+    assert head.bounds[0][0] < cast.bounds[0][0] and head.bounds[1][0] > cast.bounds[1][0]
+    # each tab lies across the split: both halves hold it, from above and from below
+    outside = head - Solid.box_between(cast.bounds[0] - [0, 1, 1], cast.bounds[1] + [0, 1, 1])
+    assert len(outside.components()) == 2
+    for half in ("outer-mold-agonist", "outer-mold-antagonist"):
+        mold = ms.part(half).assembled
+        for d in ((0, 0, 0.05), (0, 0, -0.05)):
+            assert (outside.translate(d) & mold).volume > 0, (half, d)
+    # nothing is left floating: one pour, with the sheet in place
     parts = ms.assembled_parts()
     rods = [parts[n] for n in parts if n.startswith("support-rod")]
     wax = Solid.union_all(parts[n] for n in parts if n.startswith("wax-core"))
     embedded = [(act.part(n), parts[n]) for n in ("centre-constraint", "head-constraint")]
-    floating, notes = _floating_parts(
-        embedded, "centre-constraint", ms.cast, [*rods, wax], lower.material
+    body = next(q for q in ms.pours if q.name == "tail-body")
+    assert _floating_parts(embedded, "centre-constraint", cast, [*rods, wax], body.material) == (
+        [],
+        [],
     )
-    assert [p.name for p, _ in floating] == ["head-constraint"] and notes == []
+    text = " ".join(s.text for s in ms.steps)
+    assert "slowly beside one edge of the head-constraint: the rubber runs down past it" in text
+    assert "cured layer" not in text and "pull out the 2 support rods" in text
+
+
+def test_a_sheet_nothing_holds_splits_the_pour_under_it():
+    """The mechanism for an embedded part nothing holds (no design makes one since the fish
+    tail's head constraint has tabs): the first pour stops at its underside, and a pour of the
+    same rubber, named after the part, closes over it once it lies on the cured layer."""
+    from fabkit.actuators.base import Part
+    from fabkit.molds.lost_wax import _split_under
+
+    block = Solid.box_between((0, 0, 0), (40, 40, 40))
+    sheet = Solid.box_between((10, 10, 20), (30, 30, 21))
+    body = Part("body", block - sheet, "dragon-skin-10", "soft-body")
+    layers, finishing = _split_under(
+        [[(body, body.solid)]], [(Part("sheet", sheet, "acetal", "film"), sheet)]
+    )
+    assert [[p.name for p, _ in layer] for layer in layers] == [["body"], ["body-over-sheet"]]
+    (_, lower), (_, upper) = layers[0][0], layers[1][0]
+    assert lower.bounds[1][2] == pytest.approx(20.0) and upper.bounds[0][2] == pytest.approx(20.0)
+    assert lower.volume + upper.volume == pytest.approx(body.solid.volume, rel=1e-9)
+    assert finishing == {1: ("body", ["sheet"])}
 
 
 def test_a_light_loose_part_gets_a_note_and_a_held_one_nothing():
@@ -819,14 +842,19 @@ def test_a_light_loose_part_gets_a_note_and_a_held_one_nothing():
     assert _floating_parts(heavy, None, cast, [post], "dragon-skin-10") == ([], [])
 
 
-def test_the_lower_pour_fills_past_a_head_constraint_at_its_narrowest_margin():
-    """At head_margin = 0.5 mm (its bound) only a 0.5 mm rim of the lower pour's top lies
-    beside the head constraint. The constraint is laid on that pour once it has cured, so the
-    pour fills through its whole top; counted in place, it sealed the body (pour-access)."""
+def test_the_pour_fills_past_a_head_constraint_at_its_narrowest_margin():
+    """At head_margin = 1 mm (the rule's bound, MIN_POUR_OPENING_MM) the one body pour still
+    runs down past the head constraint's edge and fills under it (pour-access, trapped air);
+    below it the design is refused by name."""
+    from fabkit.errors import ValidationError
+
     m = get_morphology("fish_tail")
-    ms = make_mold_set(m.build(m.params_class(head_margin=0.5)), "lost-wax")
+    ms = make_mold_set(m.build(m.params_class(head_margin=1.0)), "lost-wax")
     report = verify(ms)
     assert report.passed, [c.message for c in report.failures]
+    with pytest.raises(ValidationError, match="runs down past its edge") as info:
+        m.params_class(head_margin=0.9)
+    assert info.value.parameter == "fish_tail.head_margin"
 
 
 def test_the_wax_core_molds_split_lies_on_the_sections_straight_sides():
@@ -946,3 +974,31 @@ def test_the_opening_step_names_the_mold_parts_in_withdraw_order(sets):
         key=lambda p: p.withdraw_order,
     )
     assert f"remove the {', '.join(p.name for p in mold)}, in that order" in text
+
+
+def test_both_acetal_constraints_get_laser_cutting_outlines(sets):
+    """Thesis 3.6.1.2: "Both constraint layers are laser-cut" from 0.5 mm acetal. The package
+    has each one's outline lying flat (the centre constraint's was its 160 x 0.5 mm edge), its
+    area the sheet's face, with the head constraint's two inlet holes, and a step to cut them."""
+    from fabkit.molds.export import package_files
+
+    ms = sets["fish_tail"]
+    files, manifest = package_files(ms)
+    listed = {p["name"]: p.get("outline_files") for p in manifest["parts"]}
+    for name, holes in (("centre-constraint", 0), ("head-constraint", 2)):
+        assert listed[name] == [f"film/{name}.dxf", f"film/{name}.svg"]
+        solid = ms.part(name).solid
+        loops = solid.sheet_outline()
+        area = sum(
+            0.5 * float(np.sum(x * np.roll(y, -1) - y * np.roll(x, -1)))
+            for x, y in (q.T for q in loops)
+        )
+        assert len(loops) == 1 + holes
+        assert area == pytest.approx(solid.volume / ms.actuator.params.film_thickness, rel=1e-6)
+        assert files[f"film/{name}.dxf"].count(b"POLYLINE") == 1 + holes
+    # nothing else of the tail is cut from sheet (the rods and plugs are bought)
+    assert {n for n, f in listed.items() if f} == {"centre-constraint", "head-constraint"}
+    cut = next(s.text for s in ms.steps if s.text.startswith("Laser-cut"))
+    assert "the centre-constraint and the head-constraint from 0.5 mm Acetal sheet" in cut
+    lay = next(s.number for s in ms.steps if "Lay the wax core" in s.text)
+    assert next(s.number for s in ms.steps if s.text.startswith("Laser-cut")) == lay - 1
