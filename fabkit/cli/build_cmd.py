@@ -12,9 +12,7 @@ from fabkit.errors import SpecError, ValidationError
 
 
 @click.command()
-@click.argument(
-    "spec_path", metavar="[SPEC|MORPH]", required=False, type=click.Path(dir_okay=False)
-)
+@click.argument("spec_path", metavar="[SPEC|MORPH]", required=False)
 @click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False))
 @set_option
 @click.option(
@@ -74,17 +72,22 @@ def build(spec_path, out_dir, assignments, fmt, force, as_json) -> None:
 def _design(spec_path: str | None):
     """The design to build: the default, a spec file, or a morphology's defaults when no file
     of that name exists and the name has neither a suffix nor a folder (so a mistyped
-    ``my_design.toml`` still reports the missing file)."""
+    ``my_design.toml`` still reports the missing file; a folder of that name, such as an
+    earlier ``--out ribbed``, is no spec)."""
     from fabkit import spec
     from fabkit.actuators import REGISTRY, get_morphology
 
     if not spec_path:
         return spec.default_design()
     path = Path(spec_path)
-    if path.exists() or path.suffix or len(path.parts) > 1:
+    if path.is_file():
         return spec.load(path)
     if spec_path in REGISTRY:
         return spec.design_for(spec_path)
+    if path.is_dir():
+        raise SpecError("a folder, not a spec file", path=spec_path, parameter="SPEC")
+    if path.suffix or len(path.parts) > 1:
+        return spec.load(path)
     try:
         get_morphology(spec_path)
     except ValidationError as exc:

@@ -320,16 +320,19 @@ def test_build_from_spec_file(runner, tmp_path):
 
 def test_build_takes_a_morphology_name_for_its_defaults(runner, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    result = runner.invoke(cli, ["build", "cylindrical", "--out", "o", "--json"])
+    result = runner.invoke(cli, ["build", "cylindrical", "--out", "cylindrical", "--json"])
     assert result.exit_code == 0, result.output
     data = json.loads(result.output)
     assert data["summary"]["morphology"] == "cylindrical"
-    assert 'morphology = "cylindrical"' in (tmp_path / "o" / "design.toml").read_text()
+    assert 'morphology = "cylindrical"' in (tmp_path / "cylindrical" / "design.toml").read_text()
     # a misspelt name: no such file and no such morphology, with a suggestion; nothing written
     result = runner.invoke(cli, ["build", "cylindricl", "--out", "p"])
     assert result.exit_code == 2
     assert "no such spec file" in result.output and "did you mean 'cylindrical'" in result.output
     assert not (tmp_path / "p").exists()
+    # a folder of that name (an earlier --out) is no spec: the morphology is built
+    result = runner.invoke(cli, ["build", "cylindrical", "--out", "o2", "--json"])
+    assert result.exit_code == 0 and (tmp_path / "o2" / "design.toml").is_file(), result.output
     # a file of that name wins over the morphology (here: not a valid spec)
     (tmp_path / "ribbed").write_text("not toml [")
     result = runner.invoke(cli, ["build", "ribbed", "--out", "q"])
