@@ -53,11 +53,23 @@ class Part:
     solid: Solid
     material: str
     role: str
+    #: The density as cast (kg/m^3) when it is not the material's: a filled mix (the fish
+    #: tail's rubber with glass bubbles). None: the material's.
+    cast_density_kg_m3: float | None = None
 
     def __post_init__(self) -> None:
         if self.role not in PART_ROLES:
             raise GeometryError(f"part {self.name}: unknown role {self.role!r}")
         object.__setattr__(self, "solid", self.solid.for_stl())
+
+    @property
+    def density_kg_m3(self) -> float:
+        """The part's density: as cast, else its material's."""
+        if self.cast_density_kg_m3 is not None:
+            return self.cast_density_kg_m3
+        from fabkit.materials import get_material
+
+        return get_material(self.material).density_kg_m3
 
 
 @dataclass(frozen=True)
@@ -258,12 +270,11 @@ class Actuator:
         return float(min(gaps)) if gaps else WALL_SEARCH_MM
 
     def part_summary(self) -> list[dict[str, Any]]:
-        """Per part: name, role, material, volume (mm^3) and mass (g) from its density."""
-        from fabkit.materials import get_material
-
+        """Per part: name, role, material, volume (mm^3) and mass (g) from its density (as
+        cast: :attr:`Part.density_kg_m3`)."""
         rows = []
         for p in self.parts:
-            density = get_material(p.material).density_kg_m3
+            density = p.density_kg_m3
             rows.append(
                 {
                     "name": p.name,

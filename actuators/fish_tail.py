@@ -442,7 +442,7 @@ def build(params: FishTailParams | None = None, *, segments: int = DEFAULT_SEGME
 
     body = hull.cut_all([film, head, *cutters])
     parts = (
-        Part("tail-body", body, p.body_material, "soft-body"),
+        Part("tail-body", body, p.body_material, "soft-body", p.body_density_kg_m3),
         Part("centre-constraint", film, p.film_material, "film"),
         Part("head-constraint", head, p.head_material, "constraint-layer"),
         *plugs,
@@ -458,8 +458,8 @@ def build(params: FishTailParams | None = None, *, segments: int = DEFAULT_SEGME
         table_box_estimate_ml=mm3_to_ml(box),
         notes=(
             f"body rubber is {p.body_material} with {p.filler_material} at "
-            f"{p.bubble_mass_ratio:g}:1 by mass, {p.body_density_kg_m3:.0f} kg/m^3; part masses "
-            "use the unfilled rubber density",
+            f"{p.bubble_mass_ratio:g}:1 by mass, {p.body_density_kg_m3:.0f} kg/m^3, the density "
+            "its mass is counted with",
             "the centre constraint continues past the body as the caudal fin "
             f"({fin_area_mm2(p):.0f} mm^2 per face outside the body)",
             "chamber volume includes the centre channel through the head face (pump outlet) "

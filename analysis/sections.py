@@ -234,7 +234,7 @@ def section_properties(actuator: Actuator, stations: int = DEFAULT_STATIONS) -> 
     u_hi = np.full(n, -np.inf)
     for part in actuator.parts:
         e = _modulus(part.material, part.name)
-        rho = get_material(part.material).density_kg_m3
+        rho = part.density_kg_m3
         a, s, j, lo, hi = _slice_moments(part.solid.transform(frame).manifold, x_mm)
         ea += e * a
         es += e * s

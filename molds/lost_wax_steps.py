@@ -492,8 +492,9 @@ def _steps(
             steps += melt_out
             steps.append(
                 (
-                    "Put the rubber piece, its cavities empty, back into the mold and close it "
-                    "as before, without the wax core and the rod (Fig. 3-21).",
+                    "Put the rubber piece, its cavities empty, back into the mold"
+                    + (f", refit the {', '.join(n for n, _, _, _ in pieces)}" if pieces else "")
+                    + " and close it as before, without the wax core and the rod (Fig. 3-21).",
                     "3.6.2.1",
                 )
             )
@@ -541,14 +542,19 @@ def _steps(
     else:
         steps.append(("Open the mold and take the part out (Fig. 3-21).", "3.3 step 9"))
     back_holes = [q for c in actuator.chambers for q in c.ports if q.kind == "plug"]
+    tubing = ("Glue silicone tubing into the inlet(s) (Fig. 3-11 H).", "3.3 step 13")
     if plugs:
+        # primed by the pump itself (4.5), so the inlets are connected first
+        steps.append(tubing)
         steps.append(
             (
-                f"Prime the cavities through the open plug bores, then insert the "
-                f"{', '.join(p.name for p in plugs)} (thesis 4.5).",
+                "Connect the pump's outlets to the inlet tubing and, under water with the plug "
+                "bores open, run the self-priming pump at a low frequency until no more air "
+                f"leaves them; then insert the {', '.join(p.name for p in plugs)} (thesis 4.5).",
                 "3.3 step 12",
             )
         )
+        return [Step(i + 1, text, section) for i, (text, section) in enumerate(steps)]
     elif back_holes:  # a blind chamber has no outlet to plug
         steps.append(
             (
@@ -561,7 +567,7 @@ def _steps(
                 "3.3 step 12",
             )
         )
-    steps.append(("Glue silicone tubing into the inlet(s) (Fig. 3-11 H).", "3.3 step 13"))
+    steps.append(tubing)
     return [Step(i + 1, text, section) for i, (text, section) in enumerate(steps)]
 
 

@@ -225,3 +225,23 @@ def test_the_head_constraints_tabs_stand_out_of_the_skin_on_its_straight_edges()
     with pytest.raises(ValidationError, match="straight part") as info:
         fish_tail.FishTailParams(head_tab_width=straight + 0.1)
     assert info.value.parameter == "fish_tail.head_tab_width"
+
+
+def test_the_body_is_weighed_at_its_bubble_mix_density():
+    """The tail body is cast from the 40:1 glass-bubble mix (3.6.1.2), so its mass is its
+    volume at the mix density (the build sheet's pour), not the unfilled rubber's; the summary
+    said 348 g against the sheet's 304 g."""
+    p = fish_tail.FishTailParams()
+    act = fish_tail.build(p)
+    row = next(r for r in act.part_summary() if r["name"] == "tail-body")
+    body = act.part("tail-body")
+    assert body.density_kg_m3 == pytest.approx(p.body_density_kg_m3)
+    assert row["mass_g"] == pytest.approx(body.solid.volume * p.body_density_kg_m3 * 1e-6)
+    rubber = get_material(p.body_material).density_kg_m3
+    assert p.body_density_kg_m3 < 0.9 * rubber  # the bubbles make a difference worth counting
+    # every other part at its material's density
+    for r in act.part_summary():
+        if r["name"] != "tail-body":
+            part = act.part(r["name"])
+            density = get_material(part.material).density_kg_m3
+            assert r["mass_g"] == pytest.approx(part.solid.volume * density * 1e-6)

@@ -1002,3 +1002,29 @@ def test_both_acetal_constraints_get_laser_cutting_outlines(sets):
     assert "the centre-constraint and the head-constraint from 0.5 mm Acetal sheet" in cut
     lay = next(s.number for s in ms.steps if "Lay the wax core" in s.text)
     assert next(s.number for s in ms.steps if s.text.startswith("Laser-cut")) == lay - 1
+
+
+def test_the_fish_tail_is_primed_by_its_pump_after_the_inlets_are_connected(sets):
+    """Thesis 3.6.1 / 4.5: the pump's outlets attach to the body and the chambers fill by
+    running the self-priming pump with the plugs out; the plugs go in last. The sheet had the
+    priming before the inlet tubing was glued in."""
+    texts = [s.text for s in sets["fish_tail"].steps]
+    tubing = next(i for i, t in enumerate(texts) if t.startswith("Glue silicone tubing"))
+    prime = next(i for i, t in enumerate(texts) if "self-priming pump" in t)
+    assert prime == tubing + 1 == len(texts) - 1
+    assert "insert the plug-agonist, plug-antagonist" in texts[prime]
+    # without plugs (the finger) the tubing is still the last step
+    assert sets["finger"].steps[-1].text.startswith("Glue silicone tubing")
+
+
+def test_the_finger_mold_is_closed_again_with_its_socket_insert(sets):
+    """The socket insert comes off for melt-out (Fig. 3-21) but reaches into the base layer's
+    pour: closing the mold "as before, without the wax core and the rod" left it out, and the
+    Ecoflex would fill the socket and run out through the mold's end wall."""
+    ms = sets["finger"]
+    insert = ms.part("socket-insert").assembled
+    base = next(q for q in ms.pours if q.name == "base-layer")
+    near = Solid.box_between(insert.bounds[0] - 0.05, insert.bounds[1] + 0.05)
+    assert (near & base.solid).volume > 0  # the insert bounds the base layer's pour
+    again = next(s.text for s in ms.steps if s.text.startswith("Put the rubber piece"))
+    assert "refit the socket-insert and close it as before" in again
