@@ -12,6 +12,7 @@ printed part; and the process steps (Process 3.1-3.3) with these numbers attache
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
@@ -76,6 +77,11 @@ OVERFILL = 0.10
 #: the stirrer keep does not shrink with the batch, and 10 % of the cylindrical segment's 2.1 g
 #: core-mold half is 0.2 g. Our choice.
 MIN_OVERFILL_G = 1.0
+
+
+def _up_to_tenth(grams: float) -> float:
+    """``grams`` rounded up to 0.1 g (a hair of float noise over a tenth does not count)."""
+    return math.ceil(round(grams * 10.0, 6)) / 10.0
 
 
 def overfill_g(mass_g: float, overfill: float) -> float:
@@ -164,16 +170,21 @@ class PourSheet:
     notes: str = ""
 
     @property
+    def weighed_g(self) -> tuple[float, ...]:
+        """Parts A and B, then the filler if any, as the sheet prints them: each rounded up to
+        the 0.1 g a kitchen scale shows, so that what is weighed is never under the cast plus
+        its overfill (3.45 g printed as 3.4 g left 0.9 g over a stated 1 g least)."""
+        amounts = [*self.mix_g, *((self.filler.filler_g,) if self.filler is not None else ())]
+        return tuple(_up_to_tenth(m) for m in amounts)
+
+    @property
     def weighed_total_g(self) -> float:
-        """The total as the sheet prints it: the sum of the parts and the filler at the 0.1 g
-        they are printed to, so the amounts weighed add up to it (2.45 + 2.45 g printed
-        "2.4 + 2.4" beside a total of "4.9" before); without parts, ``mix_total_g``."""
+        """The total as the sheet prints it: the sum of :attr:`weighed_g`, so the amounts
+        weighed add up to it (2.45 + 2.45 g printed "2.4 + 2.4" beside a total of "4.9"
+        before); without parts, ``mix_total_g`` rounded up."""
         if not self.mix_g:
-            return round(self.mix_total_g, 1)
-        shown = [round(m, 1) for m in self.mix_g]
-        if self.filler is not None:
-            shown.append(round(self.filler.filler_g, 1))
-        return round(sum(shown), 1)
+            return _up_to_tenth(self.mix_total_g)
+        return round(sum(self.weighed_g), 1)
 
     def to_dict(self) -> dict[str, Any]:
         out = dict(self.__dict__)
@@ -186,8 +197,9 @@ class PourSheet:
 
 @dataclass(frozen=True)
 class WaxCore:
-    """A wax core (Process 3.3 step 4): its volume and mass, and how much wax to melt
-    (mass x (1 + overfill): hot wax is topped up while the core shrinks, 3.3.3.1)."""
+    """A wax core (Process 3.3 step 4): its volume and mass, and how much wax to melt (its
+    share of the wax pour's total, mass plus overfill: hot wax is topped up while the core
+    shrinks, 3.3.3.1)."""
 
     name: str
     material: str
@@ -416,12 +428,13 @@ def make_build_sheet(
                 mat.key,
                 mm3_to_ml(p.volume_mm3),
                 mass,
-                mass * (1 + overfill),
+                mass + overfill_g(mass, overfill),
                 len(p.solid.components()),
                 mat.melt_temperature_c,
                 mat.pour_temperature_c,
             )
         )
+    cores = _melt_shares(cores, pours)
     printed = tuple(_sheet_part(p) for p in ms.parts if is_printed(p))
     others = tuple(
         _sheet_part(p)
@@ -445,6 +458,23 @@ def make_build_sheet(
     )
 
 
+def _melt_shares(cores: list[WaxCore], pours) -> list[WaxCore]:
+    """Each core's wax to melt as its share (by mass) of what the pour of that wax weighs out:
+    the wax is melted in one pot, so the cores' amounts add up to the pour table's total (the
+    pleated core said 4.4 g beside the table's 5.0 g, the 1 g least overfill counted once)."""
+    from dataclasses import replace
+
+    out = []
+    for c in cores:
+        pour = next((q for q in pours if q.material == c.material), None)
+        mine = sum(k.mass_g for k in cores if k.material == c.material)
+        if pour is None or mine <= 0:
+            out.append(c)
+            continue
+        out.append(replace(c, melt_g=pour.mix_total_g * c.mass_g / mine))
+    return out
+
+
 def _mix_text(p: PourSheet, overfill: float) -> str:
     extra = p.mix_total_g - p.mass_g
     pct = f"{100 * overfill:g} %" if extra <= overfill * p.mass_g + 1e-9 else f"{extra:.1f} g"
@@ -452,7 +482,8 @@ def _mix_text(p: PourSheet, overfill: float) -> str:
         ratio = ":".join(f"{r:g}" for r in p.mix_ratio)
         basis = get_material(p.material).mix_ratio_basis
         text = (
-            f"weigh {p.mix_g[0]:.1f} g part A + {p.mix_g[1]:.1f} g part B of {p.material_name} "
+            f"weigh {p.weighed_g[0]:.1f} g part A + {p.weighed_g[1]:.1f} g part B of "
+            f"{p.material_name} "
             f"({ratio} by mass"
             + (
                 f": the data sheet gives {ratio} by {basis}, weighed here at equal part densities"
@@ -463,7 +494,7 @@ def _mix_text(p: PourSheet, overfill: float) -> str:
         if p.filler is not None:
             f = p.filler
             text += (
-                f"), then stir in {f.filler_g:.1f} g {get_material(f.filler).name} "
+                f"), then stir in {p.weighed_g[2]:.1f} g {get_material(f.filler).name} "
                 f"({f.mass_ratio:.3g}:1 rubber : filler by mass, mix density "
                 f"{f.density_kg_m3 / 1000:.3f} g/cm^3"
             )
@@ -604,8 +635,8 @@ def build_markdown(sheet: BuildSheet) -> str:
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for p in sheet.pours:
-        a, b = (f"{m:.1f}" for m in p.mix_g) if p.mix_g else ("-", "-")
-        fill = f"{p.filler.filler_g:.1f}" if p.filler is not None else "-"
+        a, b = (f"{m:.1f}" for m in p.weighed_g[:2]) if p.mix_g else ("-", "-")
+        fill = f"{p.weighed_g[2]:.1f}" if p.filler is not None else "-"
         lines.append(
             f"| {p.order} | {p.name} | {p.stage} | {p.material_name} | {p.volume_ml:.2f} | "
             f"{p.density_kg_m3 / 1000:.3f} | {p.mass_g:.1f} | {a} | {b} | {fill} | "

@@ -108,7 +108,11 @@ def test_wax_core_mass_and_temperatures(pleated_ms, pleated_sheet):
     part = pleated_ms.part("wax-core")
     assert core.mass_g == pytest.approx(wax.density_kg_m3 * part.volume_mm3 * 1e-6, rel=1e-12)
     assert core.volume_ml == pytest.approx(part.volume_mm3 / 1000.0)
-    assert core.melt_g == pytest.approx(core.mass_g * (1 + OVERFILL))
+    # the one core melts what the wax pour weighs out: the 1 g least overfill over 4 g of wax
+    # (the pour table's total; the wax table said 4.4 g beside it)
+    (wax_pour,) = [p for p in pleated_sheet.pours if p.material == "beeswax"]
+    assert core.melt_g == pytest.approx(wax_pour.mix_total_g)
+    assert core.melt_g == pytest.approx(core.mass_g + max(OVERFILL * core.mass_g, 1.0))
     # thesis 3.6.1.2: beeswax melts at 63 degC and is poured at 95 degC
     assert (core.melt_temperature_c, core.pour_temperature_c) == (63.0, 95.0)
     assert core.pieces == pleated_ms.actuator.params.pleat_count
@@ -197,7 +201,7 @@ def test_steps_carry_their_numbers(pleated_ms, pleated_sheet):
     assert [s.text for s in pleated_sheet.steps] == [s.text for s in pleated_ms.steps]
     body = next(p for p in pleated_sheet.pours if p.name == "pleated-body")
     mix_step = next(s for s in pleated_sheet.steps if s.section == "3.3 step 6")
-    assert any(f"{body.mix_g[0]:.1f} g part A" in n for n in mix_step.numbers)
+    assert any(f"{body.weighed_g[0]:.1f} g part A" in n for n in mix_step.numbers)
     pour_step = next(s for s in pleated_sheet.steps if s.section == "3.3 step 7")
     assert any(f"cure {body.cure_time_min:g} min" in n for n in pour_step.numbers)
     wax_step = next(s for s in pleated_sheet.steps if s.section == "3.3 step 4")
@@ -221,7 +225,7 @@ def test_build_md_has_every_pour_and_step(pleated_sheet):
     text = build_markdown(pleated_sheet)
     for p in pleated_sheet.pours:
         assert f"| {p.name} |" in text
-        assert f"{p.mix_total_g:.1f}" in text
+        assert f"{p.weighed_total_g:.1f}" in text
     numbers = [int(n) for n in re.findall(r"^(\d+)\. ", text, flags=re.M)]
     assert numbers == [s.number for s in pleated_sheet.steps]
     assert ASSEMBLED_PNG in text and EXPLODED_PNG in text
@@ -289,7 +293,8 @@ def test_pours_of_one_material_in_one_step_share_a_mix():
     by_name = {p.name: p for p in sheet.pours}
     (line,) = [n for s in sheet.steps for n in s.numbers if n.startswith("channel-layer-top + ")]
     both = by_name["channel-layer-top"].mix_total_g + by_name["channel-layer-bottom"].mix_total_g
-    assert f"{both:.1f} g in all" in line
+    total = float(re.search(r"; ([\d.]+) g in all", line).group(1))
+    assert both <= total <= both + 0.2  # each part rounded up to 0.1 g
 
 
 @pytest.mark.parametrize(
@@ -304,7 +309,8 @@ def test_pours_of_one_material_in_one_step_share_a_mix():
 def test_the_amounts_a_sheet_prints_add_up_to_its_total(morphology, process):
     """What a technician weighs is the printed parts (and filler): their sum is the printed
     total, in the mix lines and the pours table (the cylindrical sheets printed 2.4 + 2.4 g
-    beside 4.9 g, 3.2 + 3.2 beside 6.5)."""
+    beside 4.9 g, 3.2 + 3.2 beside 6.5), and never under the cast plus its overfill (each part
+    is rounded up: 3.4 + 3.4 g was 0.9 g over a stated 1 g least)."""
     m = get_morphology(morphology)
     sheet = make_build_sheet(get_process(process).make(m.build(m.params_class())))
     lines = [n for s in sheet.steps for n in s.numbers]
@@ -322,11 +328,16 @@ def test_the_amounts_a_sheet_prints_add_up_to_its_total(morphology, process):
         checked += 1
     for p in sheet.pours:
         if p.mix_g:
-            shown = sum(round(g, 1) for g in p.mix_g) + (
-                round(p.filler.filler_g, 1) if p.filler else 0.0
+            assert p.weighed_total_g == pytest.approx(round(sum(p.weighed_g), 1), abs=1e-9)
+            assert all(
+                w >= g - 1e-9 and w - g < 0.1
+                for w, g in zip(
+                    p.weighed_g, [*p.mix_g, *([p.filler.filler_g] if p.filler else [])], strict=True
+                )
             )
-            assert p.weighed_total_g == pytest.approx(round(shown, 1), abs=1e-9)
-            assert abs(p.weighed_total_g - p.mix_total_g) <= 0.1 + 1e-9
+            assert (
+                p.mix_total_g - 1e-9 <= p.weighed_total_g < p.mix_total_g + 0.1 * len(p.weighed_g)
+            )
     assert checked >= 1
 
 

@@ -91,7 +91,7 @@ def test_fish_tail_plugs_are_not_cast_in(sets):
         void = (c.solid + plug).transform(ms.cast_placement)
         assert wax.volume == pytest.approx(void.volume - (void & rod).volume, rel=0.01)
     assert any("priming plugs" in n for n in ms.notes)
-    assert any("plug" in s.text and "Prime" in s.text for s in ms.steps)
+    assert any("plug" in s.text and "self-priming" in s.text for s in ms.steps)
 
 
 def test_fish_tail_rods_are_held_by_removable_spacers(sets):
