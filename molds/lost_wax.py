@@ -326,6 +326,7 @@ def make(
             if q.stage == CAST_STAGE and q.role == "mold" and q.withdraw_order > 0
         ),
         sheet=layout.sheet,
+        hang_mm=_hang(layout.sheet, embedded, parts),
     )
     return MoldSet(
         design=actuator.morphology,
@@ -582,6 +583,19 @@ def _split_under(layers, floating):
         if below:
             out.append(below)
     return [*out, *layers[1:]], finishing
+
+
+def _hang(sheet: str | None, embedded, parts) -> float:
+    """How far the clamped ``sheet`` reaches below the cast stage's printed parts (mm, pour
+    frame; 0 when it does not): the fish tail's fin, under the mold that must stand on it."""
+    if sheet is None:
+        return 0.0
+    solid = next(s for p, s in embedded if p.name == sheet)
+    mold = [p.assembled for p in parts if p.stage == CAST_STAGE and p.role == "mold"]
+    if not mold:
+        return 0.0
+    bottom = min(float(m.bounds[0][2]) for m in mold)
+    return max(bottom - float(solid.bounds[0][2]), 0.0)
 
 
 def _pour_layers(poured):

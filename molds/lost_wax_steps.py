@@ -234,6 +234,11 @@ def _closing_pour(layers, inserts) -> list[int]:
     return out
 
 
+#: How much taller than the hanging sheet the blocks a mold stands on are (mm): the fin
+#: swings clear of the bench. Our choice.
+STAND_CLEARANCE_MM = 10.0
+
+
 def _cutting_steps(placed) -> list[tuple[str, str]]:
     """One step per sheet the embedded parts are laser-cut from (material and thickness)."""
     sheets: dict[tuple[str, float], list[str]] = {}
@@ -314,6 +319,7 @@ def _steps(
     finishing=None,
     opening=(),
     sheet=None,
+    hang_mm=0.0,
 ) -> list[Step]:
     """Process 3.3 steps 1-13 with this design's materials and quantities (``wax`` as poured).
     ``shaved``: a core has a pour flat to shave off first; ``wells`` counts the pockets
@@ -324,7 +330,8 @@ def _steps(
     to the part it finishes and the parts laid on the layer under it (a pour split under a
     sheet nothing holds: lost_wax._split_under); ``opening`` names the mold's parts in the
     order they come off the cast (their withdraw order); ``sheet`` the part clamped on the
-    split plane, if any."""
+    split plane, if any, and ``hang_mm`` how far it hangs below the mold (the fish tail's
+    fin)."""
     finishing = finishing or {}
     bw = get_material(WAX)
     cm = get_material(CORE_MOLD_MATERIAL)
@@ -430,7 +437,14 @@ def _steps(
             )
             + (" and fit the " + ", ".join(n for n, _, _, _ in pieces) + ";" if pieces else ",")
             + f" close the other half (split {split_words}) on the alignment keys and "
-            "clamp the ears with screws (Fig. 3-11 C, 3-12 C).",
+            "clamp the ears with screws (Fig. 3-11 C, 3-12 C)."
+            + (
+                f" The {sheet} hangs {hang_mm:.0f} mm below the mold: stand it, pour face up, "
+                f"on two blocks at least {hang_mm + STAND_CLEARANCE_MM:.0f} mm tall, one under "
+                f"each half, clear of the {sheet}."
+                if sheet is not None and hang_mm > 0
+                else ""
+            ),
             "3.3 step 5",
         ),
         (f"Mix and degas {body_mat.name}.", "3.3 step 6"),

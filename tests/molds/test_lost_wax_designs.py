@@ -1028,3 +1028,20 @@ def test_the_finger_mold_is_closed_again_with_its_socket_insert(sets):
     assert (near & base.solid).volume > 0  # the insert bounds the base layer's pour
     again = next(s.text for s in ms.steps if s.text.startswith("Put the rubber piece"))
     assert "refit the socket-insert and close it as before" in again
+
+
+def test_the_steps_stand_the_fish_tail_mold_clear_of_its_fin(sets):
+    """The fin hangs below the mold (it leaves through the split): the mold cannot stand on the
+    bench. The steps give blocks taller than the overhang, measured on the parts."""
+    from fabkit.molds.lost_wax_steps import STAND_CLEARANCE_MM
+
+    ms = sets["fish_tail"]
+    film = ms.part("centre-constraint").assembled
+    molds = [p.assembled for p in ms.stage_parts() if p.role == "mold"]
+    hang = min(m.bounds[0][2] for m in molds) - film.bounds[0][2]
+    assert hang > 50.0
+    close = next(s.text for s in ms.steps if "Lay the wax core" in s.text)
+    assert f"hangs {hang:.0f} mm below the mold" in close
+    assert f"at least {hang + STAND_CLEARANCE_MM:.0f} mm tall, one under each half" in close
+    # a mold with nothing hanging below it says nothing of the kind
+    assert "hangs" not in " ".join(s.text for s in sets["finger"].steps)
