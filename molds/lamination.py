@@ -384,10 +384,9 @@ def _steps(actuator, pieces, chambers, supports, tubes, layer_pour, tab) -> list
     laminated = 2 * p.length * p.width - open_area
     x_feed = p.end_wall + p.channel_thickness / 2
     film_split = layer_pour.solid.bounds[0][2] + p.constraint_thickness / 2
-    lines = [
-        f"the {t.name} {'above' if float(env.bounds[0][2]) > film_split else 'below'} the film"
-        for t, _, env in tubes
-    ]
+    above = {t.name: float(env.bounds[0][2]) > film_split for t, _, env in tubes}
+    lines = [f"the {n} {'above' if up else 'below'} the film" for n, up in above.items()]
+    faces = [f"the {n} from the {'top' if up else 'bottom'} face" for n, up in above.items()]
     line = f"{p.supply_tube_od:g}/{p.supply_tube_id:g} mm silicone tubing"
     # the printed plate's own size (its clearance to the tray and its seat in the floor
     # included), not the segment's width and layer thickness
@@ -400,7 +399,11 @@ def _steps(actuator, pieces, chambers, supports, tubes, layer_pour, tab) -> list
             "of the segment, each with a slot for the film).",
             "3.1 step 1",
         ),
-        ("Print the constraint-layer tray.", "3.1 step 2"),
+        (
+            # the tray's walls are vertical (the draft warnings ask for release)
+            "Print the constraint-layer tray and spray mold release into it.",
+            "3.1 step 2",
+        ),
         (
             f"Laser-cut the constraint film from {p.film_thickness:g} mm {film.name} (film "
             f"DXF/SVG): {p.length:g} x {p.width - 2 * p.film_margin:g} mm, with a "
@@ -437,13 +440,19 @@ def _steps(actuator, pieces, chambers, supports, tubes, layer_pour, tab) -> list
             "3.1 step 8",
         ),
         (
-            f"Pierce through the layer face into each line under its feed channel (x = "
-            f"{x_feed:.1f} to {p.length - x_feed:.1f} mm) so each line supplies its side.",
+            # the line below the film lies just over the tray's floor: it is reached from the
+            # bottom face, so the layer comes out of its tray first
+            "Lift the constraint layer, with its supports and lines, out of its tray. Pierce "
+            f"into each line with a needle through the face on its side ({', '.join(faces)}), "
+            "one hole where its side's feed channel will lie (anywhere from "
+            f"{x_feed:.1f} to {p.length - x_feed:.1f} mm from the base support's inner face), "
+            "so that each line supplies its side.",
             "3.1 step 9",
         ),
         (
-            "Print the two channel trays and their pattern plates; lay each plate, channel "
-            "positives up, in its tray's floor pocket.",
+            "Print the two channel trays and their pattern plates and spray mold release "
+            "into the trays and on the plates; lay each plate, channel positives up, in its "
+            "tray's floor pocket.",
             "3.1 step 10",
         ),
         (
@@ -452,8 +461,8 @@ def _steps(actuator, pieces, chambers, supports, tubes, layer_pour, tab) -> list
             "3.1 step 11",
         ),
         (
-            "Demold: lift the constraint layer, with its supports and lines, out of its tray; "
-            "push each channel layer out of its tray and peel its pattern plate off.",
+            "Demold the channel layers: push each one out of its tray and peel its pattern "
+            "plate off.",
             "3.1 step 11",
         ),
         (

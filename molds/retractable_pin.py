@@ -347,20 +347,29 @@ def _steps(actuator: Actuator, pours, f: MoldFeatures) -> list[Step]:
     plate_m = get_material(pours[2].material)
     ml = [mm3_to_ml(q.volume_mm3) for q in pours]
     n = len(actuator.chambers)
+    # the endplate at the inlets' end has their holes: the one nearest the inlet ports
+    inlet_x = np.mean([q.position[0] for c in actuator.chambers for q in c.ports])
+    plates = sorted(
+        (q for q in actuator.parts if q.role == "endplate"),
+        key=lambda q: abs(float(np.mean(q.solid.bounds[:, 0])) - inlet_x),
+    )
+    base, tip = plates[0].name, plates[-1].name
     steps = [
         (
-            "Spray mold release on the outer halves' cavity faces and on the centre sleeve (they "
-            "slide on the cast with little draft). Assemble the outer mold: the two outer "
-            "halves on the keys, clamped by the ears, set into the rim of the bottom piece with "
-            "the extruded core feature.",
-            "3.2 step 1",
-        ),
-        (
+            # before the halves stand in its rim, where a reamer no longer reaches square
             f"Ream the bottom piece's {n} pin sockets to {p.channel_diameter:g} mm (printed "
             "holes come out undersize; the sockets, drawn at the pin's size, hold the pins "
-            f"upright) and push in the {n} pins ({pin_spec(actuator, f)}).",
+            "upright).",
             "3.2 step 2",
         ),
+        (
+            "Spray mold release on the outer halves' cavity faces, the bottom piece's core "
+            "feature and the centre sleeve (they slide on the cast with little draft). Assemble "
+            "the outer mold: the two outer halves on the keys, clamped by the ears, set into "
+            "the rim of the bottom piece with the extruded core feature.",
+            "3.2 step 1",
+        ),
+        (f"Push the {n} pins ({pin_spec(actuator, f)}) into the sockets.", "3.2 step 2"),
         (
             f"Slide the {p.inlet_outer_diameter:g} mm x {p.inlet_length:g} mm inlet tube "
             "sections onto the pins down to the bottom piece.",
@@ -381,8 +390,10 @@ def _steps(actuator: Actuator, pours, f: MoldFeatures) -> list[Step]:
         ),
         (
             f"Pull off the bottom piece, withdraw the pins along the axis and open the halves; "
-            f"cast the endplates ({ml[2]:.1f} ml of {plate_m.name} in the endplate tray) and "
-            "glue one to each end with silicone adhesive.",
+            f"cast the endplates ({ml[2]:.1f} ml of {plate_m.name} in the endplate tray, "
+            f"sprayed with mold release) and glue them on with silicone adhesive: the {base}, "
+            f"with the inlet holes, on the inlets' end, its holes over the inlets, and the "
+            f"{tip} on the other end.",
             "3.2 step 9",
         ),
         ("Join soft silicone tubes to the inlets of each channel.", "3.2 step 10"),

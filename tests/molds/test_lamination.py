@@ -197,6 +197,32 @@ def test_steps_are_process_3_1(ms):
     assert "floor pocket" in ms.steps[-4].text  # the plates are laid before the pour
 
 
+def test_the_lines_are_pierced_out_of_the_tray_each_from_its_own_face(ms):
+    """The line below the film lies just over the tray's floor: it is pierced from the bottom
+    face, so the constraint layer leaves its tray first (the sheet pierced it in the tray and
+    demolded it three steps later); each line from the face of the side it supplies."""
+    parts = ms.assembled_parts()
+    film = parts["constraint-film"]
+    mid = float(film.bounds[0][2] + film.bounds[1][2]) / 2
+    assert (
+        parts["supply-line-agonist"].bounds[0][2]
+        > mid
+        > parts["supply-line-antagonist"].bounds[1][2]
+    )
+    pierce = next(s for s in ms.steps if s.section == "3.1 step 9").text
+    assert pierce.startswith(
+        "Lift the constraint layer, with its supports and lines, out of its tray"
+    )
+    assert (
+        "the supply-line-agonist from the top face, the supply-line-antagonist from the bottom face"
+        in pierce
+    )
+    assert "from the base support's inner face" in pierce
+    # the trays and plates get release: the draft warnings ask for it
+    text = " ".join(s.text for s in ms.steps)
+    assert "spray mold release into it" in text and "into the trays and on the plates" in text
+
+
 def test_intrusion_fails_when_a_pattern_moves_2mm_into_the_cast(ms):
     broken = ms.with_part("channel-pattern-top", ms.part("channel-pattern-top").moved((0, 0, 2)))
     r = check_intrusion(broken, broken.assembled_parts())

@@ -116,8 +116,10 @@ def test_pours_order_and_volumes(ms, cyl):
 
 
 def test_steps_are_process_3_2(ms):
-    assert [s.section for s in ms.steps] == [f"3.2 step {i}" for i in range(1, 13)]
-    assert "sleeve upward" in ms.steps[6].text
+    # the sockets are reamed (step 2) before the mold is assembled (step 1), the pins then go in
+    order = [2, 1, 2, *range(3, 13)]
+    assert [s.section for s in ms.steps] == [f"3.2 step {i}" for i in order]
+    assert "sleeve upward" in ms.steps[7].text
 
 
 def test_intrusion_and_cores_fail_when_a_pin_moves_2mm_into_the_cast(ms):
@@ -227,7 +229,7 @@ def test_the_bottom_pieces_rim_locates_the_halves(ms):
     )
     r = check_withdrawal(late, late.assembled_parts())
     assert not r.passed and r.part in ("outer-half-a", "outer-half-b")
-    assert "Pull off the bottom piece" in ms.steps[8].text and "rim" in ms.steps[0].text
+    assert "Pull off the bottom piece" in ms.steps[9].text and "rim" in ms.steps[1].text
 
 
 def test_the_pin_sockets_are_drawn_at_the_pins_size_and_reamed(ms, cyl):
@@ -240,9 +242,28 @@ def test_the_pin_sockets_are_drawn_at_the_pins_size_and_reamed(ms, cyl):
         pin = parts[f"pin-{side}"]
         assert (bottom & pin).volume == pytest.approx(0.0, abs=1e-6)
         assert (bottom & pin.translate((0.0, 0.05, 0.0))).volume > 0  # no play sideways
-    assert f"Ream the bottom piece's 2 pin sockets to {cyl.params.channel_diameter:g} mm" in (
-        ms.steps[1].text
+    # reamed first, while the bottom piece stands alone; the pins go in once it is assembled
+    assert ms.steps[0].text.startswith(
+        f"Ream the bottom piece's 2 pin sockets to {cyl.params.channel_diameter:g} mm"
     )
+    assert ms.steps[1].text.startswith("Spray mold release") and "Assemble" in ms.steps[1].text
+    assert ms.steps[2].text.startswith("Push the 2 pins")
+
+
+def test_the_endplates_are_glued_on_by_name_with_the_inlet_holes_over_the_inlets(ms, cyl):
+    """The two endplates differ: the one at the inlets' end has their holes (genus 3: the core
+    and two inlets), the other only the core's. The steps said "glue one to each end"."""
+    base, tip = cyl.part("endplate-base").solid, cyl.part("endplate-tip").solid
+    inlets = [q.position for c in cyl.chambers for q in c.ports]
+    assert (base.genus, tip.genus) == (3, 1)
+    assert all(base.bounds[0][0] <= x <= base.bounds[1][0] for x, _, _ in inlets)
+    glue = next(s.text for s in ms.steps if "glue them on" in s.text)
+    assert "the endplate-base, with the inlet holes, on the inlets' end" in glue
+    assert "the endplate-tip on the other end" in glue
+    # every part the draft warnings ask release for is sprayed
+    text = " ".join(s.text for s in ms.steps)
+    for name in ("outer halves", "bottom piece's core feature", "centre sleeve", "endplate tray"):
+        assert name in text
 
 
 def test_the_thinnest_inner_layer_the_rules_allow_is_poured():
