@@ -349,6 +349,9 @@ def _steps(
     body_mat = get_material(body[0][0].material)
     body_ml = mm3_to_ml(sum(s.volume for _, s in body))
     placing = _placing_pour(layers, placed)
+    # the first pour's top stands this far under the cast's (the later layers' room)
+    top_of = [max(float(q.bounds[1][2]) for _, q in layer) for layer in layers]
+    free_mm = max(top_of) - top_of[0] if len(layers) > 1 else 0.0
     with_cores = [p.name for (p, _), k in zip(placed, placing, strict=True) if k == 0]
     # a sheet across the rods, held by tabs out of the cast in the halves' slots (the fish
     # tail's head constraint, 3.3.3.2 step C), goes in over the rods' ends once the cores lie
@@ -408,8 +411,8 @@ def _steps(
             f"temperature; inject {wax_ml:.1f} ml ({wax_g:.1f} g) with a syringe, topping up "
             "while it shrinks"
             + (
-                f"; fill each pocket only up to its face, the {wells} below the rubber's top "
-                "through their wells"
+                f"; fill each pocket of the rubber only up to its face, and the {wells} "
+                "pockets whose faces lie below the rubber's top through the well over each"
                 if wells
                 else ""
             )
@@ -458,6 +461,10 @@ def _steps(
                 "down past it and rises under it from that side while the air leaves by the "
                 "other,"
                 if tabbed
+                else f", up to {free_mm:.1f} mm below the mold's rim (the "
+                f"{' and '.join(p.name for p, _ in layers[1])} fills the rest: the mix is "
+                "weighed out with some over),"
+                if free_mm > 0
                 else ""
             )
             + " and let it cure (Fig. 3-11 D).",

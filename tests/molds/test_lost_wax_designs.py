@@ -1045,3 +1045,19 @@ def test_the_steps_stand_the_fish_tail_mold_clear_of_its_fin(sets):
     assert f"at least {hang + STAND_CLEARANCE_MM:.0f} mm tall, one under each half" in close
     # a mold with nothing hanging below it says nothing of the kind
     assert "hangs" not in " ".join(s.text for s in sets["finger"].steps)
+
+
+def test_the_first_pour_stops_where_the_later_layer_begins(sets):
+    """The mix is weighed with 10 % over and the mold is open-topped: a first pour filled to
+    the rim leaves no room for the layer poured on it (the finger's 4 mm base layer, Fig. 3-21).
+    The step gives the depth to leave free, measured on the pours."""
+    ms = sets["finger"]
+    body, base = (next(q for q in ms.pours if q.name == n) for n in ("pleated-body", "base-layer"))
+    free = base.solid.bounds[1][2] - body.solid.bounds[1][2]
+    assert free == pytest.approx(ms.actuator.params.base_layer_thickness, abs=0.05)
+    pour = next(
+        s.text for s in ms.steps if s.text.startswith(f"Pour {body.volume_mm3 / 1e3:.1f} ml")
+    )
+    assert f"up to {free:.1f} mm below the mold's rim (the base-layer fills the rest" in pour
+    # one pour alone fills to the rim: the fish tail's step names no depth
+    assert "below the mold's rim" not in " ".join(s.text for s in sets["fish_tail"].steps)

@@ -114,7 +114,8 @@ def test_the_fish_tails_lower_slots_fill_through_wells(fish):
     for q in lower:  # nothing of the rubber over a lower face
         assert opens_to_air(q, [rubber], top + 1.0)
     step = next(s.text for s in fish.steps if "inject" in s.text)
-    assert f"the {len(lower)} below the rubber's top through their wells" in step
+    below = f"the {len(lower)} pockets whose faces lie below the rubber's top through the well"
+    assert below in step
 
 
 def test_pour_access_finds_the_wax_sealed_without_the_wells(fish, monkeypatch):
