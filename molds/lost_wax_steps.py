@@ -239,6 +239,23 @@ def _closing_pour(layers, inserts) -> list[int]:
 STAND_CLEARANCE_MM = 10.0
 
 
+def _positions(items, layers) -> str:
+    """Where the parts laid on a cured layer go: each one's span along the cast's length (x,
+    from its base end at the smallest x) and across it (centred, or its span), in mm."""
+    if not items:
+        return ""
+    lo = np.min([q.bounds[0] for layer in layers for _, q in layer], axis=0)
+    hi = np.max([q.bounds[1] for layer in layers for _, q in layer], axis=0)
+    mid = float(lo[1] + hi[1]) / 2
+    where = []
+    for p, q in items:
+        (x0, y0, _), (x1, y1, _) = (q.bounds[0] - lo), (q.bounds[1] - lo)
+        off = float(q.bounds[0][1] + q.bounds[1][1]) / 2 - mid
+        across = "centred across" if abs(off) < 0.05 else f"{y0:.1f} to {y1:.1f} mm across"
+        where.append(f"the {p.name} at {x0:.1f} to {x1:.1f} mm, {across}")
+    return f"Positions, from the base end along the length: {'; '.join(where)}. "
+
+
 def _cutting_steps(placed) -> list[tuple[str, str]]:
     """One step per sheet the embedded parts are laser-cut from (material and thickness)."""
     sheets: dict[tuple[str, float], list[str]] = {}
@@ -546,6 +563,11 @@ def _steps(
                     else f"Glue the {' and '.join(glued)} onto the cured layer (Fig. 3-21 d). "
                     if glued
                     else ""
+                )
+                + _positions(
+                    [(p, q) for p, q in laid_here if p.name in laid or p.name in films]
+                    + [(p, q) for p, q in sensors if p.name in glued],
+                    layers,
                 )
                 + (
                     f"Mix and degas {m.name}; pour {ml:.1f} ml over the "

@@ -1061,3 +1061,17 @@ def test_the_first_pour_stops_where_the_later_layer_begins(sets):
     assert f"up to {free:.1f} mm below the mold's rim (the base-layer fills the rest" in pour
     # one pour alone fills to the rim: the fish tail's step names no depth
     assert "below the mold's rim" not in " ".join(s.text for s in sets["fish_tail"].steps)
+
+
+def test_the_film_and_sensors_are_placed_by_measure(sets):
+    """Fig. 3-21 d-e: the film and the sensors on it go where the design has them; the step
+    gave no position. Their spans along the finger, from its base end, as the parts have them."""
+    ms = sets["finger"]
+    act = ms.actuator
+    step = next(s.text for s in ms.steps if "Positions, from the base end" in s.text)
+    spans = {q.insert: q.solid.bounds for q in act.pockets}
+    spans["constraint-film"] = act.part("constraint-film").solid.bounds
+    x0 = act.bounds[0][0]
+    for name, b in spans.items():
+        assert f"the {name} at {b[0][0] - x0:.1f} to {b[1][0] - x0:.1f} mm, centred across" in step
+    assert len(spans) == 3
