@@ -26,6 +26,7 @@ def _package(force: bool, out_dir: str) -> dict:
     from fabkit.actuators.fish_assembly import build as build_fish
     from fabkit.control.fish.model import build_model
     from fabkit.meshio import export_bytes, manifest_bytes, sha256_hex, write_files
+    from fabkit.molds.buildsheet import build_sheet_files
     from fabkit.molds.export import make_mold_set
     from fabkit.molds.export import package_files as mold_files
 
@@ -36,6 +37,10 @@ def _package(force: bool, out_dir: str) -> dict:
     m_files, mold_manifest = mold_files(ms)
     files.update({f"molds/{k}": v for k, v in m_files.items()})
     files["molds/manifest.json"] = manifest_bytes(mold_manifest)
+    # the tail's build sheet with its previews, as `fabkit build fish_tail` writes it
+    sheet, sheet_files = build_sheet_files(ms, design_name="sofi-tail")
+    files.update(sheet_files)
+    files["build_sheet.json"] = manifest_bytes(sheet.to_dict())
     files["tail/manifest.json"] = manifest_bytes(tail_manifest)
     parts = []
     for name, solid in fish_asm.assembly_solids():
@@ -77,7 +82,8 @@ def _package(force: bool, out_dir: str) -> dict:
 )
 @json_option
 def build(out_dir, force, as_json) -> None:
-    """Write the tail, its lost-wax molds, the fish assembly STL, the MJCF and a manifest."""
+    """Write the tail, its lost-wax molds and build sheet (BUILD.md with previews), the fish
+    assembly STL, the MJCF and a manifest."""
     data = _package(force, out_dir)
     if as_json:
         emit_json(data)

@@ -28,8 +28,17 @@ def test_build_writes_everything_and_refuses_to_overwrite(tmp_path):
         "tail/manifest.json",
         "molds/manifest.json",
         "assembly/ballast.stl",
+        "BUILD.md",
+        "build_sheet.json",
+        "build-assembled.png",
+        "molds/film/head-constraint.dxf",
     ):
         assert (out / name).is_file(), name
+    # the sheet is the tail's, with the assembly's bubble mix
+    assert (
+        "Pour " in (out / "BUILD.md").read_text()
+        and "Glass Bubbles" in (out / "BUILD.md").read_text()
+    )
     mujoco.MjModel.from_xml_path(str(out / "sofi.xml"))
     manifest = json.loads((out / "manifest.json").read_text())
     assert abs(manifest["fish"]["net_buoyancy_n"]) < 1e-9
