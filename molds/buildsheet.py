@@ -225,6 +225,7 @@ class SheetPart:
     volume_ml: float
     mass_g: float | None  # None: material not in the database
     extents_mm: tuple[float, float, float]
+    notes: str = ""  # what the part is for (the mold set's note on it)
 
     def to_dict(self) -> dict[str, Any]:
         out = dict(self.__dict__)
@@ -374,6 +375,7 @@ def _sheet_part(p: MoldPart | Part, stage: str | None = None) -> SheetPart:
         mm3_to_ml(volume),
         _grams(volume, mat.density_kg_m3) if mat is not None else None,
         tuple(float(v) for v in p.solid.extents),
+        getattr(p, "notes", ""),
     )
 
 
@@ -673,19 +675,19 @@ def build_markdown(sheet: BuildSheet) -> str:
         "",
         "Masses are for solid (100 % infill) prints, an upper bound.",
         "",
-        "| part | stage | role | material | size [mm] | volume [ml] | mass [g] |",
-        "|---|---|---|---|---|---|---|",
+        "| part | stage | role | material | size [mm] | volume [ml] | mass [g] | notes |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for p in sheet.printed:
         lines.append(_part_row(p))
-    lines.append(f"| total | | | | | {sheet.print_volume_ml:.1f} | {sheet.print_mass_g:.1f} |")
+    lines.append(f"| total | | | | | {sheet.print_volume_ml:.1f} | {sheet.print_mass_g:.1f} | |")
     if sheet.other_parts:
         lines += [
             "",
             "## Other parts (cut, bought or made beforehand)",
             "",
-            "| part | stage | role | material | size [mm] | volume [ml] | mass [g] |",
-            "|---|---|---|---|---|---|---|",
+            "| part | stage | role | material | size [mm] | volume [ml] | mass [g] | notes |",
+            "|---|---|---|---|---|---|---|---|",
         ]
         lines += [_part_row(p) for p in sheet.other_parts]
     lines += ["", "## Steps", ""]
@@ -712,7 +714,7 @@ def _part_row(p: SheetPart) -> str:
     mat = _known_material(p.material)
     return (
         f"| {p.name} | {p.stage} | {p.role} | {mat.name if mat is not None else p.material} | "
-        f"{size} | {p.volume_ml:.2f} | {_opt(p.mass_g, '.1f')} |"
+        f"{size} | {p.volume_ml:.2f} | {_opt(p.mass_g, '.1f')} | {p.notes.replace('|', '/')} |"
     )
 
 

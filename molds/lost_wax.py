@@ -47,6 +47,7 @@ from .base import (
     OpenFace,
     Pour,
     box_corners,
+    cut_from_sheet,
 )
 from .core_layout import core_mold_layout, pour_openings
 from .features import (
@@ -205,13 +206,20 @@ def make(
             )
         )
     for p, solid in embedded:
+        role = "film" if p.role == "film" else "insert"
+        cut = cut_from_sheet(role, p.material, solid)
         parts.append(
             MoldPart.from_assembled(
                 p.name,
                 solid,
-                "film" if p.role == "film" else "insert",
+                role,
                 p.material,
-                notes="stays embedded in the cast",
+                notes=(
+                    f"laser-cut from {float(solid.extents.min()):g} mm sheet (film/{p.name}.dxf); "
+                    if cut
+                    else ""
+                )
+                + "stays embedded in the cast",
             )
         )
     for p, solid in sensors:

@@ -305,7 +305,8 @@ def _premade_steps(premade) -> list[tuple[str, str]]:
     for material in dict.fromkeys(q.material for q in premade):
         mine = [q for q in premade if q.material == material]
         into = ", ".join(
-            f"{mm3_to_ml(q.volume_mm3):.1f} ml into the pocket of the {q.name}" for q in mine
+            f"{mm3_to_ml(q.volume_mm3):.1f} ml into the tray's pocket for the {q.name}"
+            for q in mine
         )
         them = "them" if len(mine) > 1 else "it"
         steps.append(

@@ -403,3 +403,16 @@ def test_mold_release_goes_on_before_the_cast_is_poured(morphology, process):
     cast = next(p for p in sorted(ms.pours, key=lambda p: p.order) if p.stage == "cast")
     first_pour = next(i for i, t in enumerate(texts) if f"{cast.volume_mm3 / 1000:.1f} ml" in t)
     assert release < first_pour
+
+
+def test_the_parts_tables_say_what_each_part_is_for(tail_ms):
+    """The notes on the loose pieces (the rod bridge, the spacers), the core model's solid
+    infill and the sheets' cut files were only in manifest.json; the tables carry them."""
+    text = build_markdown(make_build_sheet(tail_ms))
+    tables = text[text.index("## Printed parts") : text.index("## Steps")]
+    rows = {r.split(" | ")[0].lstrip("| "): r for r in tables.splitlines() if r.startswith("| ")}
+    for part in tail_ms.parts:
+        if part.name in rows and part.notes:
+            assert rows[part.name].endswith(f"| {part.notes} |"), part.name
+    assert "100 % infill" in rows["core-model"]
+    assert "film/head-constraint.dxf" in rows["head-constraint"]

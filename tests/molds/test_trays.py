@@ -69,7 +69,7 @@ def test_cylindrical_by_lost_wax_casts_its_inner_layer_and_endplates_in_a_tray(c
     texts = [s.text for s in ms.steps]
     assert texts[0] == "Print the premade-tray."
     inner_ml = pours["inner-layer"].volume_mm3 / 1000.0
-    assert f"{inner_ml:.1f} ml into the pocket of the inner-layer" in texts[1]
+    assert f"{inner_ml:.1f} ml into the tray's pocket for the inner-layer" in texts[1]
     close = next(t for t in texts if "Lay the wax core" in t)
     assert "inner-layer" in close and "endplate-base" in close
 
