@@ -38,6 +38,7 @@ from .build_preview import (
     preview_pngs,
     stages_in_order,
 )
+from .supplies import supplies
 
 __all__ = [
     "ASSEMBLED_PNG",
@@ -261,6 +262,7 @@ class BuildSheet:
     steps: tuple[SheetStep, ...]
     explode_mm: Mapping[str, float]
     notes: tuple[str, ...] = ()
+    supplies: tuple[str, ...] = ()  # tools and consumables the steps call for (molds.supplies)
 
     @property
     def print_volume_ml(self) -> float:
@@ -286,6 +288,7 @@ class BuildSheet:
             "steps": [s.to_dict() for s in self.steps],
             "explode_mm": dict(self.explode_mm),
             "notes": list(self.notes),
+            "supplies": list(self.supplies),
         }
 
 
@@ -457,6 +460,11 @@ def make_build_sheet(
         steps=steps,
         explode_mm={s: explode_distance(ms, s) for s in stages_in_order(ms)},
         notes=tuple(ms.notes),
+        supplies=supplies(
+            ms,
+            [s.text for s in steps],
+            oven_c=min((c.melt_temperature_c for c in cores if c.melt_temperature_c), default=None),
+        ),
     )
 
 
@@ -690,6 +698,8 @@ def build_markdown(sheet: BuildSheet) -> str:
             "|---|---|---|---|---|---|---|---|",
         ]
         lines += [_part_row(p) for p in sheet.other_parts]
+    if sheet.supplies:
+        lines += ["", "## Tools and supplies", "", *(f"- {item}" for item in sheet.supplies)]
     lines += ["", "## Steps", ""]
     lives = [p.pot_life_min for p in sheet.pours if p.pot_life_min is not None]
     if sheet.printed and lives:

@@ -197,6 +197,14 @@ def key_solids(
 # ---- clamp ears -----------------------------------------------------------------------------
 
 
+def closing_words(f: MoldFeatures) -> str:
+    """How two mold halves are closed with these features: on their keys (if any), held by
+    screws through the clamp ears (if any), else by clamps."""
+    keys = "on the alignment keys " if f.key_count else ""
+    hold = "clamp the ears with screws" if f.ear_length > 0 else "hold them shut with clamps"
+    return f"{keys}and {hold}"
+
+
 def clamp_ears(
     lo: Sequence[float], hi: Sequence[float], z: float, f: MoldFeatures, segments: int = 24
 ) -> tuple[Solid, Solid]:

@@ -335,6 +335,7 @@ def make(
         ),
         sheet=layout.sheet,
         hang_mm=_hang(layout.sheet, embedded, parts),
+        features=f,
     )
     return MoldSet(
         design=actuator.morphology,

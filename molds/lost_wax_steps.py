@@ -15,7 +15,7 @@ from fabkit.solid import Solid
 from fabkit.units import mm3_to_ml
 
 from .base import PRINT_MATERIAL, MoldPart, Pour, Step, cut_from_sheet
-from .features import MoldFeatures
+from .features import MoldFeatures, closing_words
 from .openings import OPENING_PROBE_MM
 
 #: Stage name of the core-making assembly (steps A-B).
@@ -338,6 +338,7 @@ def _steps(
     opening=(),
     sheet=None,
     hang_mm=0.0,
+    features=None,
 ) -> list[Step]:
     """Process 3.3 steps 1-13 with this design's materials and quantities (``wax`` as poured).
     ``shaved``: a core has a pour flat to shave off first; ``wells`` counts the pockets
@@ -349,8 +350,9 @@ def _steps(
     sheet nothing holds: lost_wax._split_under); ``opening`` names the mold's parts in the
     order they come off the cast (their withdraw order); ``sheet`` the part clamped on the
     split plane, if any, and ``hang_mm`` how far it hangs below the mold (the fish tail's
-    fin)."""
+    fin); ``features`` the mold features (how the halves close: :func:`closing_words`)."""
     finishing = finishing or {}
+    features = features if features is not None else MoldFeatures()
     bw = get_material(WAX)
     cm = get_material(CORE_MOLD_MATERIAL)
     top_pour, bottom_pour = core_pours
@@ -457,8 +459,8 @@ def _steps(
                 else ""
             )
             + (" and fit the " + ", ".join(n for n, _, _, _ in pieces) + ";" if pieces else ",")
-            + f" close the other half (split {split_words}) on the alignment keys and "
-            "clamp the ears with screws (Fig. 3-11 C, 3-12 C)."
+            + f" close the other half (split {split_words}) {closing_words(features)} "
+            "(Fig. 3-11 C, 3-12 C)."
             + (
                 f" The {sheet} hangs {hang_mm:.0f} mm below the mold: stand it, pour face up, "
                 f"on two blocks at least {hang_mm + STAND_CLEARANCE_MM:.0f} mm tall, one under "

@@ -36,6 +36,7 @@ from .features import (
     EMBED_MM,
     MoldFeatures,
     clamp_ears,
+    closing_words,
     footprint,
     key_positions,
     key_solids,
@@ -365,7 +366,7 @@ def _steps(actuator: Actuator, pours, f: MoldFeatures) -> list[Step]:
         (
             "Spray mold release on the outer halves' cavity faces, the bottom piece's core "
             "feature and the centre sleeve (they slide on the cast with little draft). Assemble "
-            "the outer mold: the two outer halves on the keys, clamped by the ears, set into "
+            f"the outer mold: close the two outer halves {closing_words(f)}, and set them into "
             "the rim of the bottom piece with the extruded core feature.",
             "3.2 step 1",
         ),

@@ -416,3 +416,28 @@ def test_the_parts_tables_say_what_each_part_is_for(tail_ms):
             assert rows[part.name].endswith(f"| {part.notes} |"), part.name
     assert "100 % infill" in rows["core-model"]
     assert "film/head-constraint.dxf" in rows["head-constraint"]
+
+
+def test_the_supplies_are_what_the_steps_call_for(tail_ms, pleated_ms):
+    """Screws for the ears, the oven above the wax's melting point, a laser cutter for the cut
+    sheets: each listed because a step uses it, and none that no step uses."""
+    from fabkit.molds.features import MoldFeatures
+    from fabkit.molds.supplies import screw_name
+
+    sheet = make_build_sheet(tail_ms)
+    text = " ".join(s.text for s in sheet.steps)
+    listed = " ".join(sheet.supplies)
+    assert "4 M3 screws" in listed and "clamp the ears" in text
+    assert "oven that holds above 63 degC" in listed and "laser cutter" in listed
+    assert "## Tools and supplies" in build_markdown(sheet)
+    # the pleated gripper cuts no sheet and stands on no blocks
+    pleated = " ".join(make_build_sheet(pleated_ms).supplies)
+    assert "laser cutter" not in pleated and "blocks" not in pleated
+    # no ears, no screws
+    m = get_morphology("pleated")
+    bare = get_process("lost-wax").make(m.build(m.params_class()), MoldFeatures(ear_length=0))
+    assert "screws" not in " ".join(make_build_sheet(bare).supplies)
+    close = next(s.text for s in bare.steps if "close the other half" in s.text)
+    assert "hold them shut with clamps" in close and "ears" not in close
+    assert [screw_name(d) for d in (3.4, 4.5, 3.3)] == ["M3", "M4", "M3"]
+    assert screw_name(10.0) == "screws for 10 mm holes"
