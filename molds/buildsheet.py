@@ -632,7 +632,7 @@ def build_markdown(sheet: BuildSheet) -> str:
         "along its pull direction by the stated step times its rank among the parts leaving the "
         "same way ("
         + ", ".join(f"{stage}: {d:g} mm" for stage, d in sheet.explode_mm.items())
-        + "); cores and embedded parts stay in place.",
+        + "); parts with no pull direction (wax cores, embedded parts) stay in place.",
         "",
         "## Pours",
         "",
