@@ -94,6 +94,27 @@ def random_words(count: int, rng: np.random.Generator) -> list[int]:
     ]
 
 
+def received_bits(slot_times_s: np.ndarray, events, delay_s: float) -> np.ndarray:
+    """The bit received in each sent slot (``slot_times_s``, ascending), ``-1`` where none
+    was: each decoded bit goes to the slot nearest its time less ``delay_s`` when within
+    :data:`MATCH_WINDOW_S` of it, the first one to arrive when several do."""
+    slots = np.asarray(slot_times_s, float)
+    got = np.full(slots.size, -1)
+    if not events or slots.size == 0:
+        return got
+    t = np.array([ev.t for ev in events], float) - delay_s
+    bit = np.array([ev.bit for ev in events])
+    last = slots.size - 1
+    right = np.clip(np.searchsorted(slots, t), 0, last)
+    left = np.maximum(right - 1, 0)
+    k = np.where(np.abs(slots[left] - t) <= np.abs(slots[right] - t), left, right)
+    near = np.abs(slots[k] - t) <= MATCH_WINDOW_S
+    order = np.argsort(t[near], kind="stable")
+    first_slots, first = np.unique(k[near][order], return_index=True)
+    got[first_slots] = bit[near][order][first]
+    return got
+
+
 def _bit_errors(words: Sequence[int], result: ReceiverResult, delay_s: float) -> tuple[int, int]:
     """``(errors, missed)`` over every bit slot sent: a slot with no bit received is an
     error, and is also counted as missed."""
@@ -101,16 +122,7 @@ def _bit_errors(words: Sequence[int], result: ReceiverResult, delay_s: float) ->
         [i * WORD_PERIOD_S + j * BIT_PERIOD_S for i in range(len(words)) for j in range(16)]
     )
     sent_b = np.array([b for w in words for b in word_bits(w)])
-    got = np.full(sent_b.size, -1)
-    for ev in result.bits:
-        k = int(np.clip(np.searchsorted(sent_t, ev.t - delay_s), 1, sent_t.size - 1))
-        k = (
-            k - 1
-            if abs(sent_t[k - 1] - (ev.t - delay_s)) < abs(sent_t[k] - (ev.t - delay_s))
-            else k
-        )
-        if abs(sent_t[k] - (ev.t - delay_s)) <= MATCH_WINDOW_S and got[k] < 0:
-            got[k] = ev.bit
+    got = received_bits(sent_t, result.bits, delay_s)
     return int(np.count_nonzero(got != sent_b)), int(np.count_nonzero(got < 0))
 
 
@@ -213,12 +225,7 @@ def bit_range_test(
         rx = Receiver(fixed_point=fixed_point)
         rx.process(channel.process(tx))
         result = rx.finish()
-        got = np.full(bits, -1)
-        for event in result.bits:
-            slot = round((event.t - DETECTION_DELAY_S) / BIT_PERIOD_S)
-            near = abs(event.t - DETECTION_DELAY_S - slot * BIT_PERIOD_S) <= MATCH_WINDOW_S
-            if 0 <= slot < bits and near and got[slot] == -1:
-                got[slot] = event.bit
+        got = received_bits(np.arange(bits) * BIT_PERIOD_S, result.bits, DETECTION_DELAY_S)
         correct = got == sent
         longest = run = 0
         for ok in correct:

@@ -399,3 +399,35 @@ def test_the_range_test_tells_missed_bits_from_wrong_ones():
     assert near.percent_correct == 100.0 and near.bits_missed == 0
     assert far.bits_missed > 0
     assert far.bits_correct + far.bits_missed <= far.bits_sent
+
+
+@given(
+    n=st.integers(1, 40),
+    picks=st.lists(
+        st.tuples(st.integers(0, 39), st.floats(-0.9, 0.9), st.integers(0, 1)), max_size=60
+    ),
+    delay=st.floats(0.0, 0.2),
+)
+@settings(max_examples=60, deadline=None)
+def test_received_bits_puts_each_bit_in_its_nearest_slot_once(n, picks, delay):
+    """The one slot matcher of simulate_link and bit_range_test: a bit lands in the nearest sent
+    slot within MATCH_WINDOW_S (after the detection delay), the earliest of several wins, and a
+    slot nothing reached stays -1."""
+    from types import SimpleNamespace
+
+    from fabkit.control.fish.modem import BIT_PERIOD_S, MATCH_WINDOW_S, received_bits
+
+    slots = np.arange(n) * BIT_PERIOD_S
+    events = [
+        SimpleNamespace(t=float(slots[i % n] + f * BIT_PERIOD_S + delay), bit=b)
+        for i, f, b in picks
+    ]
+    got = received_bits(slots, events, delay)
+    want = np.full(n, -1)
+    for ev in sorted(events, key=lambda e: e.t):
+        t = ev.t - delay
+        k = int(np.argmin(np.abs(slots - t)))
+        if abs(slots[k] - t) <= MATCH_WINDOW_S + 1e-12 and want[k] < 0:
+            want[k] = ev.bit
+    assert np.array_equal(got, want)
+    assert np.array_equal(received_bits(slots, [], delay), np.full(n, -1))
