@@ -588,7 +588,14 @@ def _steps(
     else:
         steps.append(("Open the mold and take the part out (Fig. 3-21).", "3.3 step 9"))
     back_holes = [q for c in actuator.chambers for q in c.ports if q.kind == "plug"]
-    tubing = ("Glue silicone tubing into the inlet(s) (Fig. 3-11 H).", "3.3 step 13")
+    inlets = sorted({q.diameter for c in actuator.chambers for q in c.ports if q.kind == "inlet"})
+    sizes = " / ".join(f"{d:g}" for d in inlets)
+    tubing = (
+        "Glue silicone tubing"
+        + (f" of {sizes} mm outer diameter (the inlet's bore)" if inlets else "")
+        + " into the inlet(s) (Fig. 3-11 H).",
+        "3.3 step 13",
+    )
     if plugs:
         # primed by the pump itself (4.5), so the inlets are connected first
         steps.append(tubing)
@@ -609,7 +616,9 @@ def _steps(
                     if len(back_holes) == 1
                     else f"Plug the {len(back_holes)} back holes"
                 )
-                + " with silicone cord and adhesive (Fig. 3-11 H).",
+                + " with "
+                + " / ".join(f"{d:g}" for d in sorted({q.diameter for q in back_holes}))
+                + " mm silicone cord and adhesive (Fig. 3-11 H).",
                 "3.3 step 12",
             )
         )

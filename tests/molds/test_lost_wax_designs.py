@@ -1013,8 +1013,11 @@ def test_the_fish_tail_is_primed_by_its_pump_after_the_inlets_are_connected(sets
     prime = next(i for i, t in enumerate(texts) if "self-priming pump" in t)
     assert prime == tubing + 1 == len(texts) - 1
     assert "insert the plug-agonist, plug-antagonist" in texts[prime]
-    # without plugs (the finger) the tubing is still the last step
-    assert sets["finger"].steps[-1].text.startswith("Glue silicone tubing")
+    # without plugs (the finger) the tubing is still the last step; the sizes are the bores'
+    assert "of 4 mm outer diameter (the inlet's bore)" in texts[tubing]
+    finger = sets["finger"].steps
+    assert finger[-1].text.startswith("Glue silicone tubing of 2 mm outer diameter")
+    assert "Plug the back hole with 2.5 mm silicone cord" in finger[-2].text
 
 
 def test_the_finger_mold_is_closed_again_with_its_socket_insert(sets):
