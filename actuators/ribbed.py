@@ -54,6 +54,14 @@ class RibbedParams(Params):
     film_margin: float = param(
         1.5, "mm", lo=0.3, hi=50.0, doc="film inset from the side faces (y); it runs the length"
     )
+    support_thickness: float = param(
+        3.0,
+        "mm",
+        lo=0.8,
+        hi=50.0,
+        doc="printed constraint supports at both ends (x, Fig. 3-8 d), made with the lamination "
+        "molds; they stay on the segment, as much plastic beside the film's slot",
+    )
     supply_tube_od: float = param(1.6, "mm", lo=0.3, hi=20.0, doc="embedded supply line OD")
     supply_tube_id: float = param(0.8, "mm", lo=0.1, hi=19.0, doc="embedded supply line ID")
     fillet: float = param(0.3, "mm", lo=0.0, hi=10.0, doc="radius of internal channel corners")

@@ -56,9 +56,15 @@ OPEN_FACE_BAND_MM = 1e-3
 LINE_PLUG_MM = 3.0
 
 #: The film's tabs through the supports (Fig. 3-8 c, d) are narrower than the film so each
-#: support keeps ``features.wall`` of plastic beside its slot, but never under this share of the
-#: film's width (a narrow design's support then keeps less, down to the printer's width).
+#: support keeps its own thickness (``ribbed.support_thickness``) of plastic beside its slot,
+#: but never under this share of the film's width (a narrow design's support then keeps less,
+#: down to the printer's width).
 MIN_TAB_SHARE = 0.5
+
+#: How deep each constraint support stands in a pocket of the tray's floor (mm), which
+#: locates it; less when the floor is thinner than twice this (half of it stays under the
+#: support). Our choice: half the default 3 mm wall.
+SUPPORT_SEAT_MM = 1.5
 
 #: Actuator part role of the embedded supply lines; they run on ``features.seat_depth`` beyond
 #: the tray's outer wall so they can be gripped.
@@ -93,8 +99,11 @@ def make(
     cast = Solid.union_all(pieces.values())
 
     # ---- constraint-layer tray, supports, lines, film (steps 1-8) ---------------------------
-    s, cl, w = f.wall, f.clearance, f.wall
-    socket = f.wall / 2  # the supports stand this deep in the floor; half the floor is left
+    # the supports (and the feet under them) are the segment's own, as thick as it says; the
+    # tray around them is the mold's
+    s, cl, w = p.support_thickness, f.clearance, f.wall
+    # the supports stand this deep in the floor, half the floor left under them at most
+    socket = min(SUPPORT_SEAT_MM, f.wall / 2)
     tube_start = -(s + cl + w + f.seat_depth)
     tube_inserts = []
     for t in tubes:
@@ -240,7 +249,7 @@ def make(
     # ---- feet (Fig. 3-8 e), attached to the supports after lamination -----------------------
     for name, x0, x1 in (("foot-base", -s, 0.0), ("foot-tip", L, L + s)):
         foot = Solid.box_between(
-            (x0, -W / 2 + cl, -half_c - tl - w), (x1, W / 2 - cl, -half_c - socket)
+            (x0, -W / 2 + cl, -half_c - tl - s), (x1, W / 2 - cl, -half_c - socket)
         )
         parts.append(
             MoldPart.from_assembled(
@@ -249,8 +258,8 @@ def make(
                 "support",
                 PRINT_MATERIAL,
                 stage=FEET_STAGE,
-                notes="glued under its support, one wall below the bottom channel layer, as a "
-                "mount for a ball transfer (Fig. 3-8 e, 3-25)",
+                notes="glued under its support, reaching a support's thickness below the bottom "
+                "channel layer, as a mount for a ball transfer (Fig. 3-8 e, 3-25)",
             )
         )
 
@@ -354,11 +363,13 @@ def film_files(ms: MoldSet) -> dict[str, bytes]:
 
 def _tab_half_width(p, f: MoldFeatures) -> float:
     """Half the width of the film's tabs (mm): narrower than the film by what leaves each
-    support ``features.wall`` beside its slot, but at least :data:`MIN_TAB_SHARE` of the film.
+    support ``ribbed.support_thickness`` beside its slot, but at least :data:`MIN_TAB_SHARE`
+    of the film.
     A support left under the printer's width beside the slot is refused."""
     film_half = p.width / 2 - p.film_margin
     support_half = p.width / 2 - f.clearance  # the supports stand in the tray with clearance
-    tab_half = min(film_half, max(support_half - f.clearance - f.wall, MIN_TAB_SHARE * film_half))
+    side = p.support_thickness
+    tab_half = min(film_half, max(support_half - f.clearance - side, MIN_TAB_SHARE * film_half))
     beside = support_half - f.clearance - tab_half
     if beside < f.min_print_width - 1e-9:
         raise ValidationError(

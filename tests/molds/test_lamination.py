@@ -365,3 +365,28 @@ def test_each_supply_line_is_sealed_at_its_inner_end(ms, ribbed):
         assert area(end - LINE_PLUG_MM - 1.0) == pytest.approx(ring, rel=0.03)
     text = " ".join(s.text for s in ms.steps)
     assert f"with {LINE_PLUG_MM:g} mm of silicone sealant" in text and "modelling clay" in text
+
+
+def test_the_segments_own_printed_parts_do_not_follow_the_molds_wall():
+    """The supports, the feet and the film's tabs stay on the segment (Fig. 3-8 d, e): their
+    sizes are the design's (ribbed.support_thickness), so a thicker mold wall changes the trays
+    only. mold.wall = 4 mm made the supports 4 mm thick and the tabs 2 mm narrower."""
+    from fabkit.molds.features import MoldFeatures
+
+    m = get_morphology("ribbed")
+    act = m.build(m.params_class())
+    kept = ("constraint-support-base", "constraint-support-tip", "foot-base", "constraint-film")
+    base = get_process("lamination").make(act)
+    thick = get_process("lamination").make(act, MoldFeatures(wall=4.0))
+    for name in kept:
+        a, b = base.part(name).solid, thick.part(name).solid
+        assert a.extents == pytest.approx(b.extents, abs=1e-9), name
+        assert a.volume == pytest.approx(b.volume, rel=1e-9), name
+    assert (
+        thick.part("constraint-layer-tray").solid.volume
+        > base.part("constraint-layer-tray").solid.volume
+    )
+    # the design's own thickness does move them
+    wide = get_process("lamination").make(m.build(m.params_class(support_thickness=4.0)))
+    ext = sorted(wide.part("constraint-support-base").solid.extents)
+    assert ext[0] == pytest.approx(4.0)
