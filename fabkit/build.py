@@ -238,8 +238,8 @@ def build_design(
             result.warnings.append(
                 Warning_(
                     "volume-vs-table",
-                    f"{side} chamber holds {measured:.3f} ml; the Table 3.1 box estimate "
-                    f"from these parameters is {table:.3f} ml (see docs/actuators.md)",
+                    f"{side} chamber holds {measured:.3f} ml; the box estimate from these "
+                    f"parameters, as Table 3.1 counts, is {table:.3f} ml (see docs/actuators.md)",
                 )
             )
     result.summary = summary
