@@ -479,7 +479,8 @@ def _steps(
                 if 1 in finishing
                 else f", slowly beside one edge of the {' and '.join(tabbed)}: the rubber runs "
                 "down past it and rises under it from that side while the air leaves by the "
-                "other,"
+                "other; degas the filled mold once more (air left under the sheet's flat "
+                "underside escapes past its edge),"
                 if tabbed
                 else f", up to {free_mm:.1f} mm below the mold's rim (the "
                 f"{' and '.join(p.name for p, _ in layers[1])} fills the rest: the mix is "
