@@ -13,9 +13,10 @@ over-predicts where the chamber balloons, e.g. the cylindrical segment, thesis 3
 gain is constant (linear in p, thesis 6.2.3 / Fig. 7-12); the moment is a follower load (it
 turns with the cross-section, automatic for a planar moment).
 
-The moment acts over the chamber span (``BeamModel.moment_elements``, from the sections: the
-elements from the first to the last station a chamber is in), as a couple of follower torques at
-the span's two ends; beyond the span the body is unloaded (:mod:`fabkit.analysis.bending`). A
+The moment acts over the chamber span (``BeamModel.moment_elements``, from the sections: from
+the first to the last station a chamber is in, with a node at each end), as a couple of follower
+torques at the span's two ends; beyond the span the body is unloaded
+(:mod:`fabkit.analysis.bending`). A
 ``BeamModel`` without a span (``uniform``) takes the moment at the tip, uniform along the beam.
 Inside the span the moment is uniform: it gives the constant curvature the thesis measures
 (3.2.2.4) and models (PCC, 6.2); a station-wise moment ``p A_c(x) e(x)`` would be zero between
@@ -96,6 +97,9 @@ class BeamModel:
     #: Element range ``(first, stop)`` the pressure moment acts over (the chamber span);
     #: ``None``: the whole beam (a tip moment).
     moment_elements: tuple[int, int] | None = None
+    #: Node positions along the beam, ``0`` to ``length_m`` (``elements + 1``, increasing);
+    #: ``None``: equal elements. :meth:`from_sections` puts nodes at the chamber span's ends.
+    node_x_m: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         _check_length(self.length_m)
@@ -121,6 +125,19 @@ class BeamModel:
                     f"beam.{name}: every element needs a {rule} finite value", parameter=name
                 )
             object.__setattr__(self, name, values)
+        if self.node_x_m is not None:
+            x = np.asarray(self.node_x_m, float)
+            if (
+                x.shape != (n + 1,)
+                or not np.all(np.diff(x) > 0)
+                or abs(x[0]) > 1e-12
+                or abs(x[-1] - self.length_m) > 1e-9 * self.length_m
+            ):
+                raise ValidationError(
+                    f"beam.node_x_m: need {n + 1} increasing positions from 0 to length_m",
+                    parameter="node_x_m",
+                )
+            object.__setattr__(self, "node_x_m", x)
         if self.moment_elements is not None:
             first, stop = self.moment_elements
             if not 0 <= first < stop <= n:
@@ -134,17 +151,24 @@ class BeamModel:
         return int(self.EI_Nm2.size)
 
     @property
+    def element_lengths_m(self) -> np.ndarray:
+        """Length of each element (m)."""
+        if self.node_x_m is None:
+            return np.full(self.elements, self.length_m / self.elements)
+        return np.diff(self.node_x_m)
+
+    @property
     def bending_stiffness_Nm2(self) -> float:
         """Series bending stiffness ``L / sum(l_e / EI_e)`` (uniform-moment equivalent)."""
-        return float(self.elements / np.sum(1.0 / self.EI_Nm2))
+        return float(self.length_m / np.sum(self.element_lengths_m / self.EI_Nm2))
 
     @property
     def moment_compliance_rad_per_Nm(self) -> float:
         """Small-deflection tip angle per unit pressure moment: ``sum(l_e / EI_e)`` over the
         elements the moment acts on (the whole beam for a tip moment: ``L / EI``)."""
         first, stop = (0, self.elements) if self.moment_elements is None else self.moment_elements
-        le = self.length_m / self.elements
-        return float(np.sum(le / self.EI_Nm2[first:stop]))
+        le = self.element_lengths_m
+        return float(np.sum(le[first:stop] / self.EI_Nm2[first:stop]))
 
     @classmethod
     def uniform(
@@ -194,7 +218,14 @@ class BeamModel:
     ) -> BeamModel:
         """Average the stations inside each element: compliances in series (harmonic mean) for
         EI, EA and GA, arithmetic mean for mass; rotary inertia as a rectangle of the section's
-        depth, ``mu (2 Delta)^2 / 12``; shear ``GA = 5/6 E/3 A`` summed over materials."""
+        depth, ``mu (2 Delta)^2 / 12``; shear ``GA = 5/6 E/3 A`` summed over materials.
+
+        Element ends fall on station bin edges, with a node at each end of the chamber span
+        (the pressure couple acts there, over exactly the span ``L_c`` of
+        :mod:`fabkit.analysis.bending`): the elements are shared among the stretches before,
+        in and after the span by their lengths, at least one each. Rounding the span out to
+        whole equal elements gave the default ribbed segment 37.8 mm of span for 34.5 mm
+        (9 % more angle) and made a sweep's angle move in steps."""
         n = sections.x_m.size
         if elements > n:
             raise ValidationError(
@@ -202,7 +233,11 @@ class BeamModel:
                 parameter="fem.elements",
                 value=elements,
             )
-        owner = np.minimum((np.arange(n) * elements) // n, elements - 1)
+        inside = np.nonzero(sections.chamber_span(side))[0] if side in sections.sides else []
+        cuts = sorted({int(inside[0]), int(inside[-1]) + 1} - {0, n}) if len(inside) else []
+        edges = _element_edges(n, elements, cuts)
+        elements = edges.size - 1
+        owner = np.searchsorted(edges, np.arange(n), side="right") - 1
 
         def harmonic(values: np.ndarray) -> np.ndarray:
             return np.bincount(owner, minlength=elements) / np.bincount(owner, 1.0 / values)
@@ -212,8 +247,8 @@ class BeamModel:
 
         ga = SHEAR_CORRECTION * SHEAR_MODULUS_RATIO * sections.EA_N
         mu = mean(sections.mass_per_length_kg_m)
-        # the chamber span (analysis.bending): the elements its first and last stations fall in
-        inside = np.nonzero(sections.chamber_span(side))[0] if side in sections.sides else []
+        # the chamber span (analysis.bending): its first and last stations' elements, whose
+        # outer ends are the span's ends
         span = (int(owner[inside[0]]), int(owner[inside[-1]]) + 1) if len(inside) else None
         depth = mean(2.0 * sections.half_depth_m)
         return cls(
@@ -226,7 +261,32 @@ class BeamModel:
             actuation_gain_Nm_per_Pa=sections.actuation_gain_Nm_per_Pa(side),
             source=f"sections of {sections.morphology} ({side})",
             moment_elements=span,
+            node_x_m=edges * (sections.length_m / n),
         )
+
+
+def _element_edges(stations: int, elements: int, cuts: list[int]) -> np.ndarray:
+    """Element ends as station-bin indices ``0 .. stations``: every index in ``cuts`` is one,
+    and the ``elements`` are shared among the stretches between cuts in proportion to their
+    length (largest remainder), at least one each and at most one per bin."""
+    bounds = [0, *cuts, stations]
+    sizes = np.diff(bounds)
+    want = max(elements, sizes.size)
+    share = sizes * want / stations
+    count = np.clip(np.floor(share).astype(int), 1, sizes)
+    for k in np.argsort(-(share - np.floor(share))):
+        if count.sum() >= want:
+            break
+        if count[k] < sizes[k]:
+            count[k] += 1
+    while count.sum() > want:  # the at-least-one floor overshot: take from the largest share
+        k = int(np.argmax(np.where(count > 1, count / share, -np.inf)))
+        count[k] -= 1
+    edges = [
+        np.round(np.linspace(a, b, c + 1)).astype(int)[:-1]
+        for a, b, c in zip(bounds[:-1], bounds[1:], count, strict=True)
+    ]
+    return np.concatenate([*edges, [stations]])
 
 
 @dataclass(frozen=True, eq=False)
@@ -315,11 +375,12 @@ class _Model:
         self.exu = exu
         self.sc = exu.SystemContainer()
         mbs = self.mbs = self.sc.AddSystem()
-        n, le = beam.elements, beam.length_m / beam.elements
+        n, le = beam.elements, beam.element_lengths_m
+        x = np.concatenate([[0.0], np.cumsum(le)])
         tau = settings.damping_time_s
         ground = mbs.AddNode(ei.NodePointGround(referenceCoordinates=[0.0, 0.0, 0.0]))
         self.nodes = [
-            mbs.AddNode(ei.NodeRigidBody2D(referenceCoordinates=[i * le, 0.0, 0.0]))
+            mbs.AddNode(ei.NodeRigidBody2D(referenceCoordinates=[float(x[i]), 0.0, 0.0]))
             for i in range(n + 1)
         ]
         self.bodies = []
@@ -328,7 +389,7 @@ class _Model:
                 mbs.AddObject(
                     ei.ObjectBeamGeometricallyExact2D(
                         nodeNumbers=[self.nodes[e], self.nodes[e + 1]],
-                        length=le,
+                        length=float(le[e]),
                         massPerLength=float(beam.mass_per_length_kg_m[e]),
                         crossSectionInertia=float(beam.rotary_inertia_kg_m[e]),
                         bendingStiffness=float(beam.EI_Nm2[e]),

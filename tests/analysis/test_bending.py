@@ -242,9 +242,9 @@ def test_span_moment_matches_the_fem_beam(models):
     assert beam.moment_elements is not None and beam.moment_elements[1] < beam.elements
     moment = np.array([1e-4])
     free = bend(beam, np.zeros(1), moments_Nm=moment)
-    # element averaging moves the span ends by up to half an element: ~2 %
+    # nodes at the span's ends: the span model's angle, to the small-load nonlinearity
     assert free.angle_rad[0] == pytest.approx(
-        moment[0] * m.chamber_span_m / m.chamber_EI_Nm2, rel=0.03
+        moment[0] * m.chamber_span_m / m.chamber_EI_Nm2, rel=1e-3
     )
     blocked = bend(beam, np.zeros(1), blocking=True, moments_Nm=moment)
     assert blocked.blocking_force_N[0] == pytest.approx(

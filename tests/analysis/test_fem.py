@@ -106,7 +106,8 @@ def test_beam_from_sections_keeps_the_series_stiffness(ribbed):
     sec = section_properties(ribbed, stations=160)
     b = BeamModel.from_sections(sec, 16)
     assert b.bending_stiffness_Nm2 == pytest.approx(sec.equivalent_EI_Nm2, rel=1e-9)
-    assert np.sum(b.mass_per_length_kg_m) * sec.length_m / 16 == pytest.approx(sec.mass_kg)
+    assert np.sum(b.mass_per_length_kg_m * b.element_lengths_m) == pytest.approx(sec.mass_kg)
+    assert np.sum(b.element_lengths_m) == pytest.approx(sec.length_m)
     with pytest.raises(ValidationError, match="elements"):
         BeamModel.from_sections(sec, 161)
 
@@ -229,3 +230,40 @@ def test_a_design_without_chambers_is_refused_by_name():
     with pytest.raises(ValidationError, match=r"the hand design has no chamber") as err:
         analyze_fem(m.build(m.params_class()), [1e3])
     assert err.value.parameter == "morphology"
+
+
+@pytest.mark.parametrize("name", ["ribbed", "cylindrical", "pleated"])
+def test_the_pressure_couple_acts_over_exactly_the_chamber_span(name):
+    """Nodes sit at the span's ends, so the beam's small-load angle per moment is the span's
+    L_c / EI_c of analysis.bending at any element count. Rounded out to whole equal elements,
+    the default ribbed span was 37.8 mm for 34.5 mm (9 % more angle)."""
+    from fabkit.analysis.bending import chamber_model
+
+    m = get_morphology(name)
+    act = m.build(m.params_class())
+    sec = section_properties(act)
+    cm = chamber_model(act)
+    for elements in (3, 8, 16, 40):
+        b = BeamModel.from_sections(sec, elements)
+        assert b.moment_compliance_rad_per_Nm == pytest.approx(
+            cm.chamber_span_m / cm.chamber_EI_Nm2, rel=1e-9
+        ), elements
+        first, stop = b.moment_elements
+        x = np.concatenate([[0.0], np.cumsum(b.element_lengths_m)])
+        assert x[stop] - x[first] == pytest.approx(cm.chamber_span_m, rel=1e-9)
+    res = bend(BeamModel.from_sections(sec, 16), np.array([50.0]))
+    assert res.angle_rad[0] == pytest.approx(res.linear_angle_rad[0], rel=1e-3)
+
+
+def test_a_swept_channel_length_moves_the_angle_smoothly():
+    """The cylindrical channel from 37 to 42 mm: the FEM's small-load angle per moment follows
+    the span (strictly rising, steps under 3 %); with the span rounded to whole elements it
+    stood still from 37 to 40 mm, then jumped 10 %."""
+    m = get_morphology("cylindrical")
+    per_moment = []
+    for length in np.linspace(37.0, 42.0, 11):
+        act = m.build(m.params_class(channel_length=float(length)))
+        b = BeamModel.from_sections(section_properties(act), 16)
+        per_moment.append(b.moment_compliance_rad_per_Nm)
+    steps = np.diff(per_moment) / per_moment[:-1]
+    assert np.all(steps > 0) and np.all(steps < 0.03)
