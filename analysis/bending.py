@@ -62,7 +62,8 @@ pocket walls lie mostly normal to the axis (they carry no bending stress in a se
   to 3.2 radii thick, outside Algorithm 3.1's thin-wall range: its single mid-wall stretch
   misses the steep fall of the hoop stretch through the wall, so it misjudges the lumen's
   growth and under-reports the strain of the inner surface, where a channel tears (the
-  cylindrical segment's Ecoflex channel at 21.4 kPa: mid-wall strain 1.0, its lumen 3.1).
+  cylindrical segment's Ecoflex channel at 21.4 kPa: mid-wall strain 1.29, its lumen 4.85
+  times wider, Algorithm 3.1 converged at each step).
   Algorithm 3.1 is the thick tube's thin-wall limit (tested) and stays the thesis' channel
   model of ``fabkit analyze channel``. For the cylindrical segment the tube is the round
   channel itself; for the ribbed slots and the pleat pockets it is the equivalent tube (see
@@ -154,7 +155,7 @@ PRESSURE_STEPS = 400
 
 def hydraulic_diameter(a_mm: float, b_mm: float) -> float:
     """``4 A / P`` of an ``a x b`` rectangle (mm): the tube with the same area per wetted
-    perimeter, whose hoop tension ``p D_h / 2`` equals the mean skin tension ``p A / P``."""
+    perimeter; its hoop tension is ``p D_h / 2 = 2 p A / P`` (``p r`` for a circle)."""
     return 4.0 * a_mm * b_mm / (2.0 * (a_mm + b_mm))
 
 

@@ -6,8 +6,9 @@ segments are not thin: the default cylindrical channel (2.8 mm) sits under a 3.8
 wall, the ribbed slots under a 2.4 mm skin (``t / r`` 2.75 and 3.2). There the hoop stretch
 falls steeply through the wall and the inner surface, where a channel tears first, is stretched
 far more than the mid-wall stretch that Algorithm 3.1 reports (the cylindrical segment's
-Ecoflex channel at 21.4 kPa: Algorithm 3.1's mid-wall strain is 1.0 while its own lumen has
-stretched by 3.1).
+Ecoflex channel at 21.4 kPa, Algorithm 3.1 converged at each step, ``fabkit analyze channel
+--diameter 2.8mm --wall 3.85mm --p-max 21.4kPa --iterations 200``: mid-wall strain 1.29 while
+its own lumen has widened 4.85 times).
 
 This module solves the same tube exactly (Ogden, *Non-linear Elastic Deformations*, 1984,
 Sec. 5.3.2; Haughton and Ogden, J. Mech. Phys. Solids 27, 1979). Reference inner and outer

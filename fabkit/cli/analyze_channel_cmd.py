@@ -45,6 +45,15 @@ _TEXT_ROWS = 11
     help="Pressure increments.",
 )
 @click.option(
+    "--iterations",
+    type=click.IntRange(1, 1000),
+    default=1,
+    show_default=True,
+    help="Stress -> strain -> geometry passes per step: 1 is Algorithm 3.1 as written (the "
+    "stress uses the previous step's geometry, so the strain lags the equilibrium and depends "
+    "on --steps); 200 converge to it.",
+)
+@click.option(
     "--plot",
     "plot_path",
     type=click.Path(dir_okay=False),
@@ -61,6 +70,7 @@ def channel(
     wall: str,
     p_max: str,
     steps: int,
+    iterations: int,
     plot_path: str | None,
     force: bool,
     as_json: bool,
@@ -77,7 +87,9 @@ def channel(
         steps=steps,
         model=model,
         mode=mode,
+        iterations=iterations,
     )
+    lag = _equilibrium_lag(result, steps, iterations) if iterations < CONVERGED_PASSES else None
     if plot_path is not None:
         from fabkit.meshio import write_atomic
 
@@ -91,6 +103,9 @@ def channel(
                 "limit_pressure_pa": result.limit_pressure_pa,
                 "fit_max_strain": result.fit_max_strain,
                 "extrapolated": result.extrapolated.tolist(),
+                "steps": steps,
+                "iterations": iterations,
+                "equilibrium_strain": None if lag is None else lag,
             }
         )
         return
@@ -123,5 +138,41 @@ def channel(
             f"note: strains above {result.fit_max_strain:g} are beyond the data of the "
             f"{result.model} fit"
         )
+    if lag is not None and abs(result.strain[n] - lag) > LAG_NOTE * abs(lag):
+        click.echo(
+            f"note: as written ({iterations} pass a step) the last strain, "
+            f"{result.strain[n]:.3g}, lags the equilibrium at this pressure, {lag:.3g}; "
+            f"--iterations {CONVERGED_PASSES} converges to it"
+        )
     if plot_path is not None:
         click.echo(f"plot: {plot_path}")
+
+
+#: Passes per step that converge Algorithm 3.1's fixed point: 2e-6 relative on the thesis'
+#: cylindrical channel at 21.4 kPa, near its limit point (100 passes: 6e-4).
+CONVERGED_PASSES = 200
+#: Pressure steps of the converged run the lag is measured against (at most the run's own).
+EQUILIBRIUM_STEPS = 200
+#: The text output notes a lag of the last strain beyond this share of the equilibrium one.
+LAG_NOTE = 0.05
+
+
+def _equilibrium_lag(result, steps: int, iterations: int) -> float | None:
+    """The converged strain at the last step's pressure (None when the run stopped early: the
+    converged run stops elsewhere)."""
+    from fabkit.analysis.channel import analyze_channel
+
+    if result.stopped != "p_max":
+        return None
+    conv = analyze_channel(
+        result.material,
+        float(result.diameter_m[0]),
+        float(result.wall_m[0]),
+        float(result.pressure_pa[result.stop_index]),
+        # the equilibrium does not depend on the path to it: a few hundred steps find it
+        steps=min(steps, EQUILIBRIUM_STEPS),
+        model=result.model,
+        mode=result.mode,
+        iterations=CONVERGED_PASSES,
+    )
+    return float(conv.strain[conv.stop_index]) if conv.stopped == "p_max" else None

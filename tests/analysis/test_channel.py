@@ -260,8 +260,14 @@ def test_cli_json_keys_and_units():
         "limit_pressure_pa",
         "fit_max_strain",
         "extrapolated",
+        "steps",
+        "iterations",
+        "equilibrium_strain",
     }
     assert data["stop_index"] == 20 and len(data["extrapolated"]) == 21
+    assert (data["steps"], data["iterations"]) == (20, 1)
+    # as written, the strain lags the equilibrium the converged passes reach
+    assert data["equilibrium_strain"] > data["strain"][-1]
     # the tube's limit point (None: none before rupture) lies above the p_max it reached
     assert data["limit_pressure_pa"] is None or data["limit_pressure_pa"] > 10e3
     assert data["diameter_m"][0] == pytest.approx(2.8e-3)
@@ -310,3 +316,20 @@ def test_channels_that_do_not_pair_up_and_a_bad_atmosphere_are_named():
             deform_channels(1e-3, 1e-3, lookup, 1e4, p_atm_pa=p_atm)
         with pytest.raises(ValidationError, match="p_atm_pa"):
             deform_channel_reference(1e-3, 1e-3, lookup, 1e4, p_atm_pa=p_atm)
+
+
+def test_cli_iterations_converge_and_the_lag_is_said():
+    """Algorithm 3.1 as written (one pass a step) depends on --steps near the limit point: the
+    thesis' cylindrical channel at 21.4 kPa has mid-wall strain 0.56 at 100 steps against 1.29
+    at equilibrium. The text says so and --iterations reaches it."""
+    args = ["analyze", "channel", "--diameter", "2.8mm", "--wall", "3.85mm", "--p-max", "21.4kPa"]
+    runner = CliRunner()
+    text = runner.invoke(cli, args)
+    assert text.exit_code == 0, text.output
+    assert "lags the equilibrium at this pressure, 1.29" in text.output
+    conv = json.loads(runner.invoke(cli, [*args, "--iterations", "200", "--json"]).output)
+    assert conv["equilibrium_strain"] is None  # converged: nothing to compare with
+    assert conv["strain"][-1] == pytest.approx(1.2945, rel=1e-3)
+    fine = json.loads(runner.invoke(cli, [*args, "--steps", "2000", "--json"]).output)
+    assert conv["strain"][-1] > fine["strain"][-1] > 0.56  # more steps lag less
+    assert "lags" not in runner.invoke(cli, [*args, "--iterations", "200"]).output
