@@ -21,7 +21,7 @@ the sections too.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Any
 
@@ -70,6 +70,11 @@ class SegmentImpedance:
     beam_damping_Nms_per_rad: float
     bending_stiffness_Nm2: float
     actuation_gain_Nm_per_Pa: Mapping[str, float]
+    #: Per side, ``L_c / EI_c`` of the chamber span the pressure moment acts on (rad/(N m),
+    #: :mod:`fabkit.analysis.bending`); empty: use the whole beam.
+    span_compliance_rad_per_Nm: Mapping[str, float] = field(
+        default_factory=lambda: MappingProxyType({})
+    )
 
     @property
     def stiffness_ratio(self) -> float:
@@ -77,7 +82,10 @@ class SegmentImpedance:
         return self.beam_stiffness_Nm_per_rad / self.stiffness_Nm_per_rad
 
     def angle_per_pressure_rad_per_Pa(self, side: str = "agonist", beam: bool = True) -> float:
-        """Static small-angle gain ``G / k`` (with the beam stiffness, or eq. 6.16's)."""
+        """Static small-angle gain: with the beam, ``G L_c / EI_c`` over the chamber span the
+        moment acts on (as :mod:`fabkit.analysis.bending` and the FEM; ``G / (EI / L)`` when
+        the span is the whole segment); else ``G / k`` with eq. 6.16's k, a moment over the
+        whole length."""
         if side not in self.actuation_gain_Nm_per_Pa:
             raise ValidationError(
                 f"side = {side!r}: this {self.morphology} actuator has chambers on "
@@ -85,12 +93,16 @@ class SegmentImpedance:
                 parameter="side",
                 value=side,
             )
+        gain = self.actuation_gain_Nm_per_Pa[side]
+        if beam and side in self.span_compliance_rad_per_Nm:
+            return gain * self.span_compliance_rad_per_Nm[side]
         k = self.beam_stiffness_Nm_per_rad if beam else self.stiffness_Nm_per_rad
-        return self.actuation_gain_Nm_per_Pa[side] / k
+        return gain / k
 
     def to_dict(self) -> dict[str, Any]:
         out = {k: getattr(self, k) for k in self.__dataclass_fields__}
         out["actuation_gain_Nm_per_Pa"] = dict(self.actuation_gain_Nm_per_Pa)
+        out["span_compliance_rad_per_Nm"] = dict(self.span_compliance_rad_per_Nm)
         out["stiffness_ratio"] = self.stiffness_ratio
         out["angle_per_pressure_rad_per_Pa"] = {
             s: self.angle_per_pressure_rad_per_Pa(s) for s in self.actuation_gain_Nm_per_Pa
@@ -174,5 +186,13 @@ def segment_impedance(
         bending_stiffness_Nm2=ei,
         actuation_gain_Nm_per_Pa=MappingProxyType(
             {s: sections.actuation_gain_Nm_per_Pa(s) for s in sections.sides}
+        ),
+        span_compliance_rad_per_Nm=MappingProxyType(
+            {
+                s: float(
+                    np.sum((sections.station_width_m() / sections.EI_Nm2)[sections.chamber_span(s)])
+                )
+                for s in sections.sides
+            }
         ),
     )

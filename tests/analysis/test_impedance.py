@@ -97,3 +97,22 @@ def test_impedance_arguments_must_be_finite_numbers(bad):
     """None or text raised numpy's TypeError, an array 'truth value is ambiguous'."""
     with pytest.raises(ValidationError, match="must be a finite number >= 0"):
         distributed_impedance(bad, 1.0, 1.0)
+
+
+@pytest.mark.parametrize("name", ["ribbed", "cylindrical", "pleated"])
+def test_the_static_gain_is_the_bending_models(name):
+    """G L_c / EI_c over the chamber span, as analysis.bending and the FEM have it: over the
+    whole length the cylindrical segment's (a 40 mm channel in a 61 mm body) was 47 % high."""
+    from fabkit.analysis.bending import chamber_model
+
+    m = get_morphology(name)
+    act = m.build(m.params_class())
+    imp = segment_impedance(act)
+    assert imp.angle_per_pressure_rad_per_Pa() == pytest.approx(
+        chamber_model(act).angle_per_pressure_rad_per_Pa, rel=1e-9
+    )
+    whole = imp.actuation_gain_Nm_per_Pa["agonist"] / imp.beam_stiffness_Nm_per_rad
+    if name == "pleated":  # the pleats span the segment
+        assert imp.angle_per_pressure_rad_per_Pa() == pytest.approx(whole, rel=1e-9)
+    else:
+        assert imp.angle_per_pressure_rad_per_Pa() < whole
