@@ -459,7 +459,14 @@ def make_build_sheet(
         other_parts=others,
         steps=steps,
         explode_mm={s: explode_distance(ms, s) for s in stages_in_order(ms)},
-        notes=tuple(ms.notes),
+        # the checks' reports a technician acts on at the bench (the draft ones are the
+        # release the steps already spray)
+        notes=tuple(ms.notes)
+        + tuple(
+            w["message"]
+            for w in (ms.report.warnings if ms.report is not None else ())
+            if w["code"] == "ceiling"
+        ),
         supplies=supplies(
             ms,
             [s.text for s in steps],

@@ -13,8 +13,10 @@ that reaches the top layer. A voxel whose column runs up to the top inside the r
 only the others (under a ceiling) are swept, from the top down, one labelling of each layer
 with the layer above it, merged into the components above (union-find over the few layer
 components), so one sweep classifies every voxel. Flat ceilings joined sideways to the top
-trap nothing; the layer test ignores the sub-voxel slope of a ceiling, so pockets shallower
-than a layer are not seen. The region's top layer is taken as open everywhere (whether a part
+trap nothing here; the layer test ignores the sub-voxel slope of a ceiling, so pockets
+shallower than a layer are not seen. :func:`level_ceilings` finds those flat ceilings on the
+region's surface instead (a report, not a check: a slow pour from one side and a second degas
+clear most of them). The region's top layer is taken as open everywhere (whether a part
 covers it is the pour-access check's question).
 """
 
@@ -29,10 +31,14 @@ from fabkit.errors import ValidationError
 from fabkit.solid import Solid
 
 __all__ = [
+    "LEVEL_CEILING_DEG",
+    "MIN_CEILING_MM2",
     "MIN_POCKET_MM3",
     "VOXEL_MM",
     "AirPocket",
+    "LevelCeiling",
     "air_pockets",
+    "level_ceilings",
     "rasterize",
 ]
 
@@ -50,6 +56,66 @@ _FINE_VOXELS = 4.0e7
 #: tail's 150 mm body); any pocket then is looked at finer.
 _COARSE_VOXELS = 3.0e6
 _FINEST = 4
+
+
+#: A ceiling within this of level (deg) holds a film of air: it does not slope to an edge the
+#: bubble would rise along. Our choice.
+LEVEL_CEILING_DEG = 5.0
+#: The least level ceiling reported (mm^2): a 5 x 5 mm patch. Our choice.
+MIN_CEILING_MM2 = 25.0
+#: A face this close under a region's top is its free surface, not a ceiling (mm).
+_FREE_SURFACE_MM = 0.5
+
+
+@dataclass(frozen=True)
+class LevelCeiling:
+    """A level face over a pour's liquid (a sheet's, a core's or the mold's underside), joined
+    sideways to the top, so the voxel analysis traps nothing there; as the level rises under
+    it all at once, a film of air can stay."""
+
+    area_mm2: float
+    height_mm: float
+    #: a point just above the ceiling's largest face (in the solid above it)
+    probe_mm: tuple[float, float, float]
+
+
+def level_ceilings(
+    region: Solid, min_area_mm2: float = MIN_CEILING_MM2, level_deg: float = LEVEL_CEILING_DEG
+) -> list[LevelCeiling]:
+    """The level ceilings over a pour filling ``region`` (+z up), largest first: connected
+    faces whose outward normal is within ``level_deg`` of +z, below the region's top, of
+    ``min_area_mm2`` or more. What :func:`air_pockets` leaves out (module docstring)."""
+    import trimesh
+
+    if region.is_empty:
+        return []
+    mesh = region.to_trimesh()
+    normals, centres = mesh.face_normals, mesh.triangles_center
+    top = float(mesh.bounds[1][2])
+    level = (normals[:, 2] >= np.cos(np.radians(level_deg))) & (
+        centres[:, 2] < top - _FREE_SURFACE_MM
+    )
+    faces = np.nonzero(level)[0]
+    if faces.size == 0:
+        return []
+    adjacent = mesh.face_adjacency
+    both = level[adjacent[:, 0]] & level[adjacent[:, 1]]
+    out = []
+    for group in trimesh.graph.connected_components(adjacent[both], nodes=faces, min_len=1):
+        group = np.asarray(group)
+        area = float(mesh.area_faces[group].sum())
+        if area < min_area_mm2:
+            continue
+        big = group[int(np.argmax(mesh.area_faces[group]))]
+        probe = centres[big] + normals[big] * 0.05
+        out.append(
+            LevelCeiling(
+                area_mm2=area,
+                height_mm=float(np.average(centres[group, 2], weights=mesh.area_faces[group])),
+                probe_mm=(float(probe[0]), float(probe[1]), float(probe[2])),
+            )
+        )
+    return sorted(out, key=lambda c: -c.area_mm2)
 
 
 @dataclass(frozen=True)

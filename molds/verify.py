@@ -36,7 +36,7 @@ from fabkit.solid import Solid, turn_to_z
 
 from .base import CAST_STAGE, MoldPart, MoldSet, box_corners
 from .openings import MIN_POUR_OPENING_MM, admits_opening, opens_to_air
-from .trapped_air import MIN_POCKET_MM3, air_pockets
+from .trapped_air import MIN_POCKET_MM3, air_pockets, level_ceilings
 
 #: Check limits (issue 3).
 INTRUSION_LIMIT = 1e-3  # fraction of the cast volume
@@ -545,6 +545,46 @@ def draft_warnings(ms: MoldSet, parts: dict[str, Solid]) -> list[dict[str, Any]]
     return out
 
 
+def ceiling_warnings(ms: MoldSet, parts: dict[str, Solid]) -> list[dict[str, Any]]:
+    """Per rubber pour: the level ceilings over its liquid
+    (:func:`fabkit.molds.trapped_air.level_ceilings`), named by the part above the largest
+    (a sheet's, a wax core's or the mold's underside). A report: the voxel check cannot see a
+    film of air under a flat face joined sideways to the top."""
+    from fabkit.materials import get_material
+
+    out = []
+    for pour in ms.pours:
+        if get_material(pour.material).mix_ratio_by_mass is None:
+            continue  # wax is injected and topped up, not poured and degassed
+        found = level_ceilings(pour.solid.transform(pour.as_poured))
+        if not found:
+            continue
+        big = found[0]
+        # back into the stage's frame (as_poured is a half turn or nothing: its own inverse)
+        probe = (pour.as_poured[:3, :3] @ np.asarray(big.probe_mm))[None, :]
+        above = next(
+            (
+                p.name
+                for p in ms.stage_parts(pour.stage)
+                if p.name not in pour.removed and points_inside(parts[p.name], probe)[0]
+            ),
+            "cured rubber" if points_inside(ms.cast, probe)[0] else "mold",
+        )
+        total = sum(c.area_mm2 for c in found)
+        out.append(
+            {
+                "code": "ceiling",
+                "part": above,
+                "area_mm2": total,
+                "message": f"{pour.name}: {len(found)} level ceiling(s) over the rising rubber "
+                f"({total:.0f} mm^2; the largest, {big.area_mm2:.0f} mm^2, under the {above}): "
+                "air can stay under them; pour slowly from one side and degas the filled mold "
+                "again",
+            }
+        )
+    return out
+
+
 def _stage_union(
     ms: MoldSet, parts: dict[str, Solid], stage: str, with_cast: bool = False
 ) -> Solid:
@@ -586,6 +626,6 @@ def verify(ms: MoldSet) -> VerificationReport:
         results.append(run())
         timings[name] = time.perf_counter() - t
     t = time.perf_counter()
-    warnings = draft_warnings(ms, parts)
+    warnings = draft_warnings(ms, parts) + ceiling_warnings(ms, parts)
     timings["draft"] = time.perf_counter() - t
     return VerificationReport(tuple(results), tuple(warnings), timings)

@@ -161,3 +161,52 @@ def test_a_pour_with_a_dome_fails_the_check_and_the_report_says_where(pleated):
     with pytest.raises(MoldCheckError) as err:
         report.raise_for_failures("pleated")
     assert "bubble" in str(err.value.hint)
+
+
+@given(
+    w=st.floats(6.0, 30.0),
+    d=st.floats(6.0, 30.0),
+    z=st.floats(3.0, 15.0),
+    tilt=st.floats(0.0, 30.0),
+)
+@settings(max_examples=25, deadline=None)
+def test_a_sheet_in_the_pour_is_a_level_ceiling_unless_it_slopes(w, d, z, tilt):
+    """A plate inside a box of rubber, clear of the walls: joined sideways to the top, the
+    voxel analysis traps nothing under it, but while it lies level (within 5 deg) its underside
+    is a ceiling a film of air can stay under, of the plate's area; tilted more, none. The box's
+    floor and its free top are never ceilings."""
+    from fabkit.molds.trapped_air import LEVEL_CEILING_DEG, level_ceilings
+
+    box = Solid.box_between((-20.0, -20.0, 0.0), (20.0, 20.0, 20.0))
+    plate = Solid.box_between((-w / 2, -d / 2, -0.25), (w / 2, d / 2, 0.25))
+    plate = plate.rotate((tilt, 0.0, 0.0)).translate((0.0, 0.0, z))
+    region = box - plate
+    found = level_ceilings(region)
+    if tilt <= LEVEL_CEILING_DEG - 0.01:
+        assert len(found) == 1
+        assert found[0].area_mm2 == pytest.approx(w * d, rel=1e-6)
+        assert found[0].height_mm == pytest.approx(z - 0.25 * np.cos(np.radians(tilt)), abs=0.3)
+        assert plate.manifold.winding_number([found[0].probe_mm])[0] != 0  # the plate is above
+    elif tilt > LEVEL_CEILING_DEG + 0.01:
+        assert found == []
+    assert level_ceilings(box) == []
+
+
+def test_the_reports_name_what_the_air_stays_under():
+    """The ribbed film's underside in its layer's pour, the fish tail's head constraint (the
+    largest of its ceilings: the wax sections' undersides are the others); the pleated gripper
+    poured chambers down has none. The build sheet's notes carry them."""
+    from fabkit.molds.buildsheet import make_build_sheet
+
+    for name, process, part in (
+        ("ribbed", "lamination", "constraint-film"),
+        ("fish_tail", "lost-wax", "head-constraint"),
+    ):
+        m = get_morphology(name)
+        ms = make_mold_set(m.build(m.params_class()), process)
+        (w,) = [w for w in ms.report.warnings if w["code"] == "ceiling"]
+        assert w["part"] == part and f"under the {part}" in w["message"]
+        assert w["message"] in make_build_sheet(ms).notes
+    m = get_morphology("pleated")
+    ms = make_mold_set(m.build(m.params_class()), "lost-wax")
+    assert not [w for w in ms.report.warnings if w["code"] == "ceiling"]
