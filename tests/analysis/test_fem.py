@@ -10,6 +10,8 @@ import time
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from fabkit.actuators import get_morphology
 from fabkit.analysis.fem import BeamModel, FemSettings, analyze_fem, bend, step_response
@@ -267,3 +269,22 @@ def test_a_swept_channel_length_moves_the_angle_smoothly():
         per_moment.append(b.moment_compliance_rad_per_Nm)
     steps = np.diff(per_moment) / per_moment[:-1]
     assert np.all(steps > 0) and np.all(steps < 0.03)
+
+
+@given(
+    stations=st.integers(2, 200),
+    elements=st.integers(1, 60),
+    cuts=st.lists(st.floats(0.0, 1.0), max_size=2),
+)
+@settings(max_examples=80, deadline=None)
+def test_element_edges_keep_the_cuts_and_the_count(stations, elements, cuts):
+    """Element ends on station-bin edges: increasing, every cut one of them, one element per
+    stretch between cuts at least, and as many elements as asked when the bins allow."""
+    from fabkit.analysis.fem import _element_edges
+
+    cuts = sorted({int(c * stations) for c in cuts} - {0, stations})
+    edges = _element_edges(stations, elements, cuts)
+    assert edges[0] == 0 and edges[-1] == stations and np.all(np.diff(edges) > 0)
+    assert set(cuts) <= set(edges.tolist())
+    want = min(max(elements, len(cuts) + 1), stations)
+    assert edges.size - 1 == want
