@@ -358,6 +358,7 @@ def _steps(
     top_pour, bottom_pour = core_pours
     level = "rods' axes" if rods else "cores' widest section"
     wax_ml = mm3_to_ml(wax.volume)
+    wax_pieces = len(wax.components())
     wax_g = wax.volume * bw.density_kg_m3 * 1e-6
     rod_txt = (
         ", ".join(
@@ -434,6 +435,9 @@ def _steps(
                 f"; fill each pocket of the rubber only up to its face, and the {wells} "
                 "pockets whose faces lie below the rubber's top through the well over each"
                 if wells
+                else f"; the rubber holds the wax in {wax_pieces} separate pockets: fill each "
+                "through its own opening"
+                if wax_pieces > 1
                 else ""
             )
             + "; when cool, lift off the top half and the wax core(s) (Fig. 3-11 B).",

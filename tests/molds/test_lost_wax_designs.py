@@ -1078,3 +1078,14 @@ def test_the_film_and_sensors_are_placed_by_measure(sets):
     for name, b in spans.items():
         assert f"the {name} at {b[0][0] - x0:.1f} to {b[1][0] - x0:.1f} mm, centred across" in step
     assert len(spans) == 3
+
+
+def test_the_wax_step_says_each_pocket_is_filled_on_its_own():
+    """The pleated core is ten pieces the rod splits, each in a pocket of the rubber with its
+    own opening; the step said only "inject 4.2 ml"."""
+    m = get_morphology("pleated")
+    ms = make_mold_set(m.build(m.params_class()), "lost-wax")
+    wax = ms.part("wax-core").assembled
+    inject = next(s.text for s in ms.steps if "inject" in s.text)
+    assert f"the rubber holds the wax in {len(wax.components())} separate pockets" in inject
+    assert len(wax.components()) == m.params_class().pleat_count
