@@ -590,7 +590,7 @@ def _annotate_steps(
                     )
                 numbers.append(
                     f"{c.name}: {c.volume_ml:.2f} ml = {c.mass_g:.1f} g in {c.pieces} piece(s); "
-                    f"melt {c.melt_g:.1f} g to top up while it shrinks{temps}"
+                    f"melt {_up_to_tenth(c.melt_g):.1f} g to top up while it shrinks{temps}"
                 )
         out.append(SheetStep(step.number, step.text, step.section, tuple(numbers)))
     return tuple(out)
@@ -604,7 +604,9 @@ def _one_mix(batch: list[PourSheet]) -> PourSheet:
         volume_ml=sum(q.volume_ml for q in batch),
         mass_g=sum(q.mass_g for q in batch),
         mix_total_g=sum(q.mix_total_g for q in batch),
-        mix_g=tuple(sum(parts) for parts in zip(*(q.mix_g for q in batch), strict=True)),
+        # what each pour's row weighs, added: the shared cup holds the pours table's amounts
+        # (7.1 + 7.1 g beside rows of 3.6 + 3.6 g each, from rounding the sum up once)
+        mix_g=tuple(sum(parts) for parts in zip(*(q.weighed_g[:2] for q in batch), strict=True)),
     )
 
 
@@ -664,7 +666,8 @@ def build_markdown(sheet: BuildSheet) -> str:
             f = p.filler
             lines += [
                 "",
-                f"{p.name}: {f.rubber_g:.1f} g {p.material_name} with {f.filler_g:.1f} g "
+                f"{p.name}: {sum(p.weighed_g[:2]):.1f} g {p.material_name} with "
+                f"{p.weighed_g[2]:.1f} g "
                 f"{get_material(f.filler).name} ({f.mass_ratio:.3g}:1 by mass) gives "
                 f"{f.density_kg_m3 / 1000:.3f} g/cm^3 by the rule of mixtures (thesis 3.6.1.2: "
                 "40:1 for 0.94 g/cm^3, neutral buoyancy in salt water).",
@@ -681,7 +684,7 @@ def build_markdown(sheet: BuildSheet) -> str:
         for c in sheet.wax_cores:
             lines.append(
                 f"| {c.name} | {get_material(c.material).name} | {c.pieces} | {c.volume_ml:.2f} "
-                f"| {c.mass_g:.1f} | {c.melt_g:.1f} | {_opt(c.melt_temperature_c)} | "
+                f"| {c.mass_g:.1f} | {_up_to_tenth(c.melt_g):.1f} | {_opt(c.melt_temperature_c)} | "
                 f"{_opt(c.pour_temperature_c)} |"
             )
     lines += [

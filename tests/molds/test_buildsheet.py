@@ -113,6 +113,11 @@ def test_wax_core_mass_and_temperatures(pleated_ms, pleated_sheet):
     (wax_pour,) = [p for p in pleated_sheet.pours if p.material == "beeswax"]
     assert core.melt_g == pytest.approx(wax_pour.mix_total_g)
     assert core.melt_g == pytest.approx(core.mass_g + max(OVERFILL * core.mass_g, 1.0))
+    # and both tables print it alike (5.1 g weighed out beside "melt 5.0 g" before)
+    row = next(
+        r for r in build_markdown(pleated_sheet).splitlines() if r.startswith("| wax-core |")
+    )
+    assert f"| {wax_pour.weighed_total_g:.1f} |" in row
     # thesis 3.6.1.2: beeswax melts at 63 degC and is poured at 95 degC
     assert (core.melt_temperature_c, core.pour_temperature_c) == (63.0, 95.0)
     assert core.pieces == pleated_ms.actuator.params.pleat_count
@@ -158,7 +163,7 @@ def test_fish_tail_pour_lists_the_bubbles(tail_ms):
     # the body is one pour with the head constraint in place; nothing else has bubbles
     assert all(p.filler is None for p in sheet.pours if p.name != "tail-body")
     text = build_markdown(sheet)
-    assert f"{body.filler.filler_g:.1f} g 3M Glass Bubbles" in text
+    assert f"{body.weighed_g[2]:.1f} g 3M Glass Bubbles" in text  # as weighed, rounded up
     # a target density instead of the design's ratio
     target = make_build_sheet(tail_ms, target_density_kg_m3=940.0)
     tb = next(p for p in target.pours if p.name == "tail-body")
@@ -294,7 +299,12 @@ def test_pours_of_one_material_in_one_step_share_a_mix():
     (line,) = [n for s in sheet.steps for n in s.numbers if n.startswith("channel-layer-top + ")]
     both = by_name["channel-layer-top"].mix_total_g + by_name["channel-layer-bottom"].mix_total_g
     total = float(re.search(r"; ([\d.]+) g in all", line).group(1))
-    assert both <= total <= both + 0.2  # each part rounded up to 0.1 g
+    # the cup holds what the two rows of the pours table weigh, added
+    rows = (
+        by_name["channel-layer-top"].weighed_total_g
+        + by_name["channel-layer-bottom"].weighed_total_g
+    )
+    assert total == pytest.approx(rows, abs=1e-9) and total >= both
 
 
 @pytest.mark.parametrize(
