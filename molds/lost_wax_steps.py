@@ -256,6 +256,12 @@ def _positions(items, layers) -> str:
     return f"Positions, from the base end along the length: {'; '.join(where)}. "
 
 
+def _listed(names) -> str:
+    """``a``, ``a and b``, ``a, b and c``."""
+    names = list(names)
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+
+
 def _cutting_steps(placed) -> list[tuple[str, str]]:
     """One step per sheet the embedded parts are laser-cut from (material and thickness)."""
     sheets: dict[tuple[str, float], list[str]] = {}
@@ -360,9 +366,12 @@ def _steps(
     wax_ml = mm3_to_ml(wax.volume)
     wax_pieces = len(wax.components())
     wax_g = wax.volume * bw.density_kg_m3 * 1e-6
+    # one size per kind of rod, with how many of it
+    sizes = [f"{2 * _rod_radius(r[0]):.2f} mm x {float(r[0].extents.max()):.1f} mm" for r in rods]
     rod_txt = (
         ", ".join(
-            f"{2 * _rod_radius(r[0]):.2f} mm x {float(r[0].extents.max()):.1f} mm" for r in rods
+            size if sizes.count(size) == 1 else f"{sizes.count(size)} of {size}"
+            for size in dict.fromkeys(sizes)
         )
         or "none"
     )
@@ -432,8 +441,8 @@ def _steps(
             f"temperature; inject {wax_ml:.1f} ml ({wax_g:.1f} g) with a syringe, topping up "
             "while it shrinks"
             + (
-                f"; fill each pocket of the rubber only up to its face, and the {wells} "
-                "pockets whose faces lie below the rubber's top through the well over each"
+                f"; fill each pocket of the rubber only up to its face, and fill the {wells} "
+                "whose faces lie below the rubber's top through the well over each"
                 if wells
                 else f"; the rubber holds the wax in {wax_pieces} separate pockets: fill each "
                 "through its own opening"
@@ -454,15 +463,15 @@ def _steps(
             # vertical): the draft warnings ask for release, and this is where it goes on
             + "Spray mold release on the mold halves' cavity faces. "
             + "Lay the wax core(s) with their rods"
-            + (f" and the {', '.join(with_cores)}" if with_cores else "")
+            + (f" and the {_listed(with_cores)}" if with_cores else "")
             + (" into one mold half" if pieces else " into the core seats of one mold half")
             + (
-                f", thread the {', '.join(tabbed)} over the rods' ends by its holes, its tabs "
+                f", thread the {_listed(tabbed)} over the rods' ends by its holes, its tabs "
                 "in the half's slots,"
                 if tabbed
                 else ""
             )
-            + (" and fit the " + ", ".join(n for n, _, _, _ in pieces) + ";" if pieces else ",")
+            + (" and fit the " + _listed(n for n, _, _, _ in pieces) + ";" if pieces else ",")
             + f" close the other half (split {split_words}) {closing_words(features)} "
             "(Fig. 3-11 C, 3-12 C)."
             + (
@@ -500,14 +509,15 @@ def _steps(
     melt_out = [
         (
             (
-                f"Open the mold: remove the {', '.join(opening)}, in that order (Fig. 3-11 F)."
+                f"Open the mold: remove the {_listed(opening)}, in that order (Fig. 3-11 F)."
                 if opening
                 else "Remove the loose pieces and open the mold (Fig. 3-11 F)."
             ),
             "3.3 step 9",
         ),
         (
-            f"Melt out the wax core upright in an oven above {bw.melt_temperature_c:g} degC "
+            f"Melt out the wax {'cores' if len(actuator.chambers) > 1 else 'core'} upright in an "
+            f"oven above {bw.melt_temperature_c:g} degC "
             + (
                 "and pull out the support rod"
                 if len(rods) == 1
@@ -539,7 +549,7 @@ def _steps(
             steps.append(
                 (
                     "Put the rubber piece, its cavities empty, back into the mold"
-                    + (f", refit the {', '.join(n for n, _, _, _ in pieces)}" if pieces else "")
+                    + (f", refit the {_listed(n for n, _, _, _ in pieces)}" if pieces else "")
                     + " and close it as before, without the wax core and the rod (Fig. 3-21).",
                     "3.6.2.1",
                 )
@@ -608,7 +618,7 @@ def _steps(
             (
                 "Connect the pump's outlets to the inlet tubing and, under water with the plug "
                 "bores open, run the self-priming pump at a low frequency until no more air "
-                f"leaves them; then insert the {', '.join(p.name for p in plugs)} (thesis 4.5).",
+                f"leaves them; then insert the {_listed(p.name for p in plugs)} (thesis 4.5).",
                 "3.3 step 12",
             )
         )

@@ -365,7 +365,7 @@ def test_the_priming_plugs_are_listed_among_the_other_parts(tail_ms):
         )
     md = build_markdown(sheet)
     assert "| plug-agonist | after-cast | plug |" in md
-    assert any("insert the plug-agonist, plug-antagonist" in s.text for s in sheet.steps)
+    assert any("insert the plug-agonist and plug-antagonist" in s.text for s in sheet.steps)
 
 
 def test_a_small_pour_gets_the_least_overfill():

@@ -973,7 +973,9 @@ def test_the_opening_step_names_the_mold_parts_in_withdraw_order(sets):
         (p for p in ms.stage_parts("cast") if p.role == "mold" and p.withdraw_order > 0),
         key=lambda p: p.withdraw_order,
     )
-    assert f"remove the {', '.join(p.name for p in mold)}, in that order" in text
+    names = [p.name for p in mold]
+    listed = ", ".join(names[:-1]) + " and " + names[-1]
+    assert f"remove the {listed}, in that order" in text
 
 
 def test_both_acetal_constraints_get_laser_cutting_outlines(sets):
@@ -1012,7 +1014,7 @@ def test_the_fish_tail_is_primed_by_its_pump_after_the_inlets_are_connected(sets
     tubing = next(i for i, t in enumerate(texts) if t.startswith("Glue silicone tubing"))
     prime = next(i for i, t in enumerate(texts) if "self-priming pump" in t)
     assert prime == tubing + 1 == len(texts) - 1
-    assert "insert the plug-agonist, plug-antagonist" in texts[prime]
+    assert "insert the plug-agonist and plug-antagonist" in texts[prime]
     # without plugs (the finger) the tubing is still the last step; the sizes are the bores'
     assert "of 4 mm outer diameter (the inlet's bore)" in texts[tubing]
     finger = sets["finger"].steps

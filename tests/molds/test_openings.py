@@ -114,7 +114,7 @@ def test_the_fish_tails_lower_slots_fill_through_wells(fish):
     for q in lower:  # nothing of the rubber over a lower face
         assert opens_to_air(q, [rubber], top + 1.0)
     step = next(s.text for s in fish.steps if "inject" in s.text)
-    below = f"the {len(lower)} pockets whose faces lie below the rubber's top through the well"
+    below = f"and fill the {len(lower)} whose faces lie below the rubber's top through the well"
     assert below in step
 
 
