@@ -494,7 +494,9 @@ def _melt_shares(cores: list[WaxCore], pours) -> list[WaxCore]:
 
 def _mix_text(p: PourSheet, overfill: float) -> str:
     extra = p.mix_total_g - p.mass_g
-    pct = f"{100 * overfill:g} %" if extra <= overfill * p.mass_g + 1e-9 else f"{extra:.1f} g"
+    # the least overfill in grams as the printed numbers give it (rounded-up parts included)
+    shown = round(p.weighed_total_g, 1) - round(p.mass_g, 1)
+    pct = f"{100 * overfill:g} %" if extra <= overfill * p.mass_g + 1e-9 else f"{shown:.1f} g"
     if p.mix_g:
         ratio = ":".join(f"{r:g}" for r in p.mix_ratio)
         basis = get_material(p.material).mix_ratio_basis

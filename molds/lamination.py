@@ -185,8 +185,8 @@ def make(
             film_solid,
             "film",
             film.material,
-            notes=f"laser-cut from a {p.film_thickness:g} mm sheet (step 4), with a tab at each "
-            "end through a support; outline in film_files()",
+            notes=f"laser-cut from a {p.film_thickness:g} mm sheet (Process 3.1 step 4), with a "
+            f"tab at each end through a support (film/{film.name}.dxf)",
         )
     )
     for t, solid, _ in tube_inserts:
@@ -314,8 +314,8 @@ def make(
         steps=tuple(steps),
         features=f,
         notes=(
-            "the three pieces are cast side by side in one layout; cast_placement places the "
-            "constraint layer, the channel layers are placed by lamination.piece_placements",
+            "the three pieces are cast side by side, each in its own tray, and laminated "
+            "afterwards (Process 3.1 step 12)",
             "the film runs the segment's length and on through the supports on a tab at each "
             "end, as Process 3.1 inserts it through them: the supports ride on it (the base one "
             "on the supply lines too) and it hangs at its height while the layer is poured once",
@@ -389,7 +389,7 @@ def _steps(actuator, pieces, chambers, supports, tubes, layer_pour, tab) -> list
     p = actuator.params
     body = get_material(p.body_material)
     film = get_material(p.film_material)
-    layer_ml = [mm3_to_ml(pieces[n].volume) for n in pieces if n != "constraint-layer"]
+    layer_ml = {n: mm3_to_ml(pieces[n].volume) for n in pieces if n != "constraint-layer"}
     # laminated faces: the layers' open faces minus the channel openings
     open_area = sum(s.manifold.slice(float(s.bounds[0][2]) + 1e-3).area() for _, s in chambers)
     laminated = 2 * p.length * p.width - open_area
@@ -467,8 +467,13 @@ def _steps(actuator, pieces, chambers, supports, tubes, layer_pour, tab) -> list
             "3.1 step 10",
         ),
         (
-            f"Mix and degas {body.name}; pour {' and '.join(f'{v:.1f}' for v in layer_ml)} ml "
-            f"into the channel trays and let them cure ({body.cure_time_min:g} min).",
+            f"Mix and degas {body.name}; pour "
+            + " and ".join(
+                f"{v:.1f} ml into the {n.removeprefix(CHANNEL_LAYER_PREFIX).strip('-')} "
+                "channel tray"
+                for n, v in layer_ml.items()
+            )
+            + f" and let them cure ({body.cure_time_min:g} min).",
             "3.1 step 11",
         ),
         (

@@ -10,8 +10,9 @@ the stiffer constraint layer can be poured last, on top):
   split on the rods' axes, so that the model and then the wax core with its rod lift out;
   the beeswax core is poured into it around the carbon rod.
 - ``cast`` (steps C-H): the outer mold split on the plane through the rod axis into a bottom
-  (carrying the pleats or ribs) and a top cover, both with half core seats holding the rod,
-  conical alignment keys and clamp ears; one wax core and rod per chamber inside; the soft-body
+  (carrying the pleats or ribs) and an upper half open at the pour face, both with half core
+  seats holding the rod, conical alignment keys and clamp ears; one wax core and rod per
+  chamber inside; the soft-body
   pour (D) and the optional stiffer constraint-layer pour on top (E); melt-out and plug/tube
   steps (G-H).
 
@@ -724,7 +725,7 @@ def _outer_mold(cast, wax, rods, embedded, actuator, layout: _Layout, f: MoldFea
     down = tuple(-v for v in up)
     if sheet is None:
         halves = [
-            ("outer-mold-top", top, (0.0, 0.0, 1.0), "top cover"),
+            ("outer-mold-top", top, (0.0, 0.0, 1.0), "upper half, open at the pour face"),
             ("outer-mold-bottom", bottom, (0.0, 0.0, -1.0), "carries the pleats/ribs"),
         ]
     else:

@@ -387,7 +387,12 @@ def test_a_small_pour_gets_the_least_overfill():
         batch = [by_name[q] for q in line.split(": ")[0].split(" + ")]
         extra = sum(q.mix_total_g - q.mass_g for q in batch)
         mass = sum(q.mass_g for q in batch)
-        assert f"{extra:.1f} g over the {mass:.1f} g cast" in line, line
+        # the grams over are the printed total less the printed cast: at least the extras
+        over = float(line.split(" g over the ")[0].rsplit(" ", 1)[1])
+        total = float(line.split(" g in all")[0].rsplit(" ", 1)[1])
+        assert f"g over the {mass:.1f} g cast" in line, line
+        assert over == pytest.approx(total - round(mass, 1), abs=1e-9)
+        assert over >= round(extra, 1) - 1e-9
     big = make_build_sheet(get_process("lost-wax").make(m.build(m.params_class())), overfill=0.0)
     assert all(p.mix_total_g == pytest.approx(p.mass_g) for p in big.pours)
 
