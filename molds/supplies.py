@@ -17,7 +17,7 @@ CLEARANCE_HOLES_MM = {2.4: "M2", 2.9: "M2.5", 3.4: "M3", 4.5: "M4", 5.5: "M5", 6
 _NEEDS = (
     ("degas", "a vacuum chamber and pump, to degas each mixed rubber"),
     ("mold release", "mold release spray for silicone"),
-    ("Laser-cut", "a laser cutter for the sheet parts (outlines in the mold set's film/)"),
+    ("laser-cut", "a laser cutter for the sheet parts (outlines in the mold set's film/)"),
     ("sealant", "silicone sealant"),
     ("modelling clay", "modelling clay"),
     ("needle", "a fine needle, to pierce the supply lines"),
@@ -25,7 +25,12 @@ _NEEDS = (
     ("oven", "an oven"),
     ("boiling water", "a pot of boiling water the cast fits in"),
     ("adhesive", "silicone adhesive"),
-    ("Glue", "silicone adhesive"),
+    ("glue", "silicone adhesive"),
+    ("brushed", "a small brush"),
+    ("silicone tubing", "silicone tubing, of the sizes the steps give"),
+    ("silicone tubes", "silicone tubing, of the sizes the steps give"),
+    ("silicone cord", "silicone cord, of the size the steps give"),
+    ("self-priming pump", "the pump the actuator runs on, and a tank of water to prime it in"),
     ("blocks at least", "two blocks to stand the mold on, as tall as the steps say"),
 )
 
@@ -40,7 +45,7 @@ def supplies(ms: MoldSet, steps: Sequence[str], *, oven_c: float | None = None) 
     """What the ``steps`` of ``ms`` need besides its parts: a scale and cups always, then each
     tool or consumable a step names; ``oven_c`` is the wax's melting point (the oven's least
     temperature)."""
-    text = " ".join(steps)
+    text = " ".join(steps).lower()
     out = ["a scale reading 0.1 g, mixing cups and stirrers"]
     for said, need in _NEEDS:
         if said in text:

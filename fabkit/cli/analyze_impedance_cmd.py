@@ -26,8 +26,8 @@ def impedance(morph, spec_path, assignments, as_json) -> None:
         return
     rows = [
         ("length", f"{imp.length_m * 1e3:.1f} mm"),
-        ("Delta_imp (half thickness)", f"{imp.half_thickness_m * 1e3:.2f} mm"),
-        ("width", f"{imp.width_m * 1e3:.1f} mm"),
+        ("Delta_imp (half depth in the bending plane)", f"{imp.half_thickness_m * 1e3:.2f} mm"),
+        ("width across the bending plane", f"{imp.width_m * 1e3:.1f} mm"),
         ("modulus", f"{imp.youngs_modulus_pa:.4g} Pa ({imp.material})"),
         ("k, eq. 6.16", f"{imp.stiffness_Nm_per_rad:.4g} N m/rad"),
         ("d, eq. 6.17", f"{imp.damping_Nms_per_rad:.4g} N m s/rad"),

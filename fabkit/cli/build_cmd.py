@@ -55,7 +55,8 @@ def build(spec_path, out_dir, assignments, fmt, force, as_json) -> None:
         f"{len(result.files)} files in {sum(result.timings.values()):.2f} s"
     )
     for side, vol in s["chamber_volume_ml"].items():
-        click.echo(f"  {side} chamber {vol:.3f} ml, mass {s['mass_g']:.1f} g")
+        click.echo(f"  {side} chamber {vol:.3f} ml")
+    click.echo(f"  mass {s['mass_g']:.1f} g")
     sheet = result.build_sheet
     if sheet is not None:
         for p in sheet.pours:
