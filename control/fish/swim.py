@@ -317,6 +317,16 @@ class SwimTrace:
             return float("nan")
         return float((c[-1, 2] - c[0, 2]) * self.command.frequency_hz / (len(c) - 1))
 
+    def tail_amplitude_rad(self, skip_s: float = SETTLE_S) -> float:
+        """Half the tail's peak-to-peak swing after ``skip_s`` (the start from rest and the
+        settling of a yaw offset left out), the mean of the cycles' own half swings."""
+        f = self.command.frequency_hz
+        keep = self.t >= min(skip_s, self.t[-1] / 2)
+        t, a = self.t[keep], self.tail_angle[keep]
+        k = np.floor((t - t[0]) * f).astype(int)
+        swings = [np.ptp(a[k == i]) / 2 for i in range(k.max()) if np.count_nonzero(k == i) > 1]
+        return float(np.mean(swings)) if swings else float(np.ptp(a) / 2)
+
     def turn(self, skip_s: float = SETTLE_S) -> tuple[float, float]:
         """(radius m, yaw rate rad/s) from a least-squares circle through the cycle means."""
         c = self.cycle_means(skip_s)[:, :2]

@@ -167,7 +167,7 @@ def swim(thrust, frequency, yaw, pitch, duration, plot_path, force, as_json) -> 
         "dive_speed_m_s": abs(vertical),
         "turn_radius_m": radius,
         "yaw_rate_rad_s": rate,
-        "tail_amplitude_rad": float((trace.tail_angle.max() - trace.tail_angle.min()) / 2),
+        "tail_amplitude_rad": trace.tail_amplitude_rad(),
         "final_position_m": trace.position[-1].tolist(),
         "real_time_factor": duration / trace.wall_time_s if trace.wall_time_s > 0 else None,
         "thesis": THESIS,

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import mujoco
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
@@ -118,3 +120,21 @@ def test_depth_steps(tmp_path):
     assert len(data["relay_tests"]) == 2
     assert data["gains"]["kp_m_per_m"] > 0
     assert data["steps"][0]["to_m"] == 2.2
+
+
+def test_the_tail_amplitude_leaves_out_the_start_and_the_yaw_offset():
+    """Half the tail's swing per beat once settled: a yaw command shifts the swing's centre but
+    hardly its size. Over the whole run (from rest, through the offset's settling) the yaw-3 run
+    read 0.498 rad against 0.27 straight."""
+    from fabkit.control.fish.swim import Command, swim
+
+    straight = swim(Command(3, "medium", 0), 12.0)
+    turning = swim(Command(3, "medium", 3), 12.0)
+    a0, a3 = straight.tail_amplitude_rad(), turning.tail_amplitude_rad()
+    assert a3 == pytest.approx(a0, rel=0.15)
+    whole = float(np.ptp(turning.tail_angle) / 2)
+    assert a3 < 0.8 * whole
+    # a steady sine of known size about an offset reads as that size
+    wave = 0.3 + 0.2 * np.sin(2 * np.pi * turning.command.frequency_hz * turning.t)
+    sine = dataclasses.replace(turning, tail_angle=wave)
+    assert sine.tail_amplitude_rad() == pytest.approx(0.2, rel=0.02)
