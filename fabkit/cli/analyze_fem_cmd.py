@@ -122,7 +122,11 @@ def fem(morph, spec_path, assignments, pressure, elements, blocking, as_json) ->
     emit_table(
         [
             ("bending stiffness", f"{result.bending_stiffness_Nm2:.4g} N m^2"),
-            ("actuation gain", f"{result.actuation_gain_Nm_per_Pa:.4g} N m/Pa"),
+            (
+                "actuation gain",
+                f"{result.actuation_gain_Nm_per_Pa:.4g} N m/Pa (the rest geometry's: M linear "
+                "in p; `analyze characterize` follows the chambers' growth)",
+            ),
             ("elements", str(settings.elements)),
         ],
         title=f"{design.morphology}: beam model ({result.source})",
