@@ -57,8 +57,10 @@ def supplies(ms: MoldSet, steps: Sequence[str], *, oven_c: float | None = None) 
     if "clamp the ears" in text and f.ear_length > 0:
         # one screw per ear pair, through both halves' ears and a nut (molds.features)
         grip = 2 * f.ear_thickness
+        name = screw_name(f.screw_diameter)
+        screws = f"{name} screws" if name in CLEARANCE_HOLES_MM.values() else name
         out.append(
-            f"4 {screw_name(f.screw_diameter)} screws, at least {grip + 4:g} mm long, with nuts "
-            f"(the clamp ears, {grip:g} mm through both halves)"
+            f"4 {screws}, at least {grip + 4:g} mm long, with nuts (the clamp ears, {grip:g} mm "
+            "through both halves)"
         )
     return tuple(out)

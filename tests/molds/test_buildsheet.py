@@ -456,3 +456,5 @@ def test_the_supplies_are_what_the_steps_call_for(tail_ms, pleated_ms):
     assert "hold them shut with clamps" in close and "ears" not in close
     assert [screw_name(d) for d in (3.4, 4.5, 3.3)] == ["M3", "M4", "M3"]
     assert screw_name(10.0) == "screws for 10 mm holes"
+    odd = get_process("lost-wax").make(m.build(m.params_class()), MoldFeatures(screw_diameter=8.0))
+    assert "4 screws for 8 mm holes, at least" in " ".join(make_build_sheet(odd).supplies)
