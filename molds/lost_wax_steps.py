@@ -234,6 +234,12 @@ def _closing_pour(layers, inserts) -> list[int]:
     return out
 
 
+#: What the thesis' lost-wax gripper used for its inlet tube, back-hole cord and their glue
+#: (3.3.3.1, footnotes 20-22); our sizes come from the design's bores.
+THESIS_TUBING = "silicone tube McMaster 51845K53"
+THESIS_CORD = "silicone cord McMaster 9808K21"
+THESIS_ADHESIVE = "Dow Corning 732 silicone sealant"
+
 #: How much taller than the hanging sheet the blocks a mold stands on are (mm): the fin
 #: swings clear of the bench. Our choice.
 STAND_CLEARANCE_MM = 10.0
@@ -608,7 +614,8 @@ def _steps(
     tubing = (
         "Glue silicone tubing"
         + (f" of {sizes} mm outer diameter (the inlet's bore)" if inlets else "")
-        + " into the inlet(s) (Fig. 3-11 H).",
+        + " into the inlet(s) with silicone sealant (Fig. 3-11 H; the thesis' gripper: "
+        f"{THESIS_TUBING}, {THESIS_ADHESIVE}).",
         "3.3 step 13",
     )
     if plugs:
@@ -633,7 +640,8 @@ def _steps(
                 )
                 + " with "
                 + " / ".join(f"{d:g}" for d in sorted({q.diameter for q in back_holes}))
-                + " mm silicone cord and adhesive (Fig. 3-11 H).",
+                + f" mm silicone cord and silicone sealant (Fig. 3-11 H; the thesis' gripper: "
+                f"{THESIS_CORD}).",
                 "3.3 step 12",
             )
         )

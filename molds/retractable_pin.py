@@ -397,7 +397,11 @@ def _steps(actuator: Actuator, pours, f: MoldFeatures) -> list[Step]:
             f"{tip} on the other end.",
             "3.2 step 9",
         ),
-        ("Join soft silicone tubes to the inlets of each channel.", "3.2 step 10"),
+        (
+            "Join soft silicone tubes to the inlets of each channel (the thesis: McMaster "
+            "51845K52, with Dow Corning 732 silicone sealant).",
+            "3.2 step 10",
+        ),
         ("Pass the bundle of tubes through the segment's hollow core.", "3.2 step 11"),
         ("Attach further segments at their endplates with adhesive.", "3.2 step 12"),
     ]

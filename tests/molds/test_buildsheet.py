@@ -458,3 +458,15 @@ def test_the_supplies_are_what_the_steps_call_for(tail_ms, pleated_ms):
     assert screw_name(10.0) == "screws for 10 mm holes"
     odd = get_process("lost-wax").make(m.build(m.params_class()), MoldFeatures(screw_diameter=8.0))
     assert "4 screws for 8 mm holes, at least" in " ".join(make_build_sheet(odd).supplies)
+
+
+def test_the_steps_name_the_thesis_tube_cord_and_sealant(pleated_ms):
+    """Thesis 3.3.3.1 step H (footnotes 20-22) and 3.2 step 4 (footnotes 12-13): the parts the
+    thesis bought, beside our sizes from the bores."""
+    text = " ".join(s.text for s in pleated_ms.steps)
+    assert "McMaster 51845K53" in text and "McMaster 9808K21" in text
+    assert "Dow Corning 732" in text
+    m = get_morphology("cylindrical")
+    cyl = get_process("retractable-pin").make(m.build(m.params_class()))
+    assert "McMaster 51845K52" in " ".join(s.text for s in cyl.steps)
+    assert "Dow Corning 732" in " ".join(make_build_sheet(pleated_ms).supplies)
