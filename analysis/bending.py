@@ -382,7 +382,7 @@ def chamber_model(actuator: Actuator, side: str = "agonist") -> ChamberModel:
     width = sections.station_width_m()
     inside = sections.chamber_span(side)
     span = float(np.sum(width[inside]))
-    ei_c = span / float(np.sum(width[inside] / sections.EI_Nm2[inside]))
+    ei_c = span / sections.span_compliance_rad_per_Nm(side)
     ea_c = float(np.mean(sections.EA_N[inside]))
     # clamped beam, unit loads (module doc, Blocking): tip deflection per span moment and per
     # tip force, split into the span and the rest

@@ -188,11 +188,6 @@ def segment_impedance(
             {s: sections.actuation_gain_Nm_per_Pa(s) for s in sections.sides}
         ),
         span_compliance_rad_per_Nm=MappingProxyType(
-            {
-                s: float(
-                    np.sum((sections.station_width_m() / sections.EI_Nm2)[sections.chamber_span(s)])
-                )
-                for s in sections.sides
-            }
+            {s: sections.span_compliance_rad_per_Nm(s) for s in sections.sides}
         ),
     )

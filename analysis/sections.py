@@ -99,6 +99,12 @@ class SectionProperties:
             inside[stations[0] : stations[-1] + 1] = True
         return inside
 
+    def span_compliance_rad_per_Nm(self, side: str = "agonist") -> float:
+        """``L_c / EI_c``: the sum of ``dx / EI`` over the side's chamber span (rad per N m of a
+        moment acting there; :mod:`fabkit.analysis.bending`, :mod:`fabkit.analysis.impedance`)."""
+        inside = self.chamber_span(side)
+        return float(np.sum((self.station_width_m() / self.EI_Nm2)[inside]))
+
     def end_wall_area_m2(self, side: str = "agonist") -> float:
         """Pressurised end-wall area of a side: its largest chamber cross-section."""
         return float(np.max(self._side(self.chamber_area_m2, side)))
