@@ -21,7 +21,8 @@ from fabkit.solid import Solid
 #: Roles a mold-set part may have.
 MOLD_ROLES = ("mold", "core", "core-mold", "insert", "film", "support")
 
-#: A part is a sheet when its thickness is at most this fraction of its next extent.
+#: A part is a sheet when its thickness is at most this fraction of its smaller other extent
+#: (the film a lost-wax mold is split on, a part cut from sheet).
 SHEET_THICKNESS_RATIO = 0.05
 
 

@@ -43,6 +43,7 @@ from .base import (
     AFTER_CAST_ROLES,
     CAST_STAGE,
     PRINT_MATERIAL,
+    SHEET_THICKNESS_RATIO,
     MoldPart,
     MoldSet,
     OpenFace,
@@ -81,8 +82,6 @@ POURED_ROLES = ("soft-body", "constraint-layer", "inner-layer")
 WAX_ROD_GAP_MM = 0.01
 
 
-#: A film is a sheet when its thickness is at most this fraction of its smaller other extent.
-SHEET_RATIO = 0.05
 #: A layer spans the body when it reaches the body's bounds within this (mm).
 SPAN_TOL_MM = 1e-6
 
@@ -494,7 +493,7 @@ def _clamped_sheet(actuator: Actuator):
         if not {1.0, -1.0} <= {float(np.sign(d @ n)) for d in dirs}:
             continue
         if p.role == "film":
-            thin = ext[k] <= SHEET_RATIO * np.delete(ext, k).min()
+            thin = ext[k] <= SHEET_THICKNESS_RATIO * np.delete(ext, k).min()
             if thin and (np.any(hi > body_hi + 1.0) or np.any(lo < body_lo - 1.0)):
                 return p, n
         elif all(

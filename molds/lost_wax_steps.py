@@ -245,13 +245,19 @@ THESIS_ADHESIVE = "Dow Corning 732 silicone sealant"
 STAND_CLEARANCE_MM = 10.0
 
 
+def _cast_bounds(layers) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo, hi)`` of all the pours' solids together (the cast)."""
+    lo = np.min([q.bounds[0] for layer in layers for _, q in layer], axis=0)
+    hi = np.max([q.bounds[1] for layer in layers for _, q in layer], axis=0)
+    return lo, hi
+
+
 def _positions(items, layers) -> str:
     """Where the parts laid on a cured layer go: each one's span along the cast's length (x,
     from its base end at the smallest x) and across it (centred, or its span), in mm."""
     if not items:
         return ""
-    lo = np.min([q.bounds[0] for layer in layers for _, q in layer], axis=0)
-    hi = np.max([q.bounds[1] for layer in layers for _, q in layer], axis=0)
+    lo, hi = _cast_bounds(layers)
     mid = float(lo[1] + hi[1]) / 2
     where = []
     for p, q in items:
@@ -292,8 +298,7 @@ def _threaded(solid: Solid, rods) -> bool:
 
 def _leaves(solid: Solid, layers) -> bool:
     """Whether ``solid`` reaches out of the cast's bounds sideways (into the mold halves)."""
-    lo = np.min([s.bounds[0] for layer in layers for _, s in layer], axis=0)
-    hi = np.max([s.bounds[1] for layer in layers for _, s in layer], axis=0)
+    lo, hi = _cast_bounds(layers)
     b_lo, b_hi = solid.bounds
     return bool(np.any(b_lo[:2] < lo[:2] - 1e-6) or np.any(b_hi[:2] > hi[:2] + 1e-6))
 
